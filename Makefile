@@ -1,0 +1,37 @@
+# One-command set-up: every target creates .venv and installs the project if needed.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+QG := $(VENV)/bin/quatgrasp
+STAMP := $(VENV)/.installed
+export MUJOCO_GL ?= egl
+
+.PHONY: venv run test test-slow bench study clean
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[test,cluster]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+## The main job: the bundled example experiment, then its report.
+run: $(STAMP)
+	$(QG) run configs/example.yaml --out runs | tee runs/.last-run.log
+	$(QG) report "$$(tail -n 1 runs/.last-run.log)"
+
+## The default test suite (a few minutes).
+test: $(STAMP)
+	$(PY) -m pytest
+
+## Slower checks, kept out of the default suite.
+test-slow: $(STAMP)
+	$(PY) -m pytest -m slow
+
+## Benchmarks: optimisers on known functions, and grasp evaluation speed.
+bench: $(STAMP)
+	$(QG) bench --out runs/bench
+	$(PY) -m pytest -m slow
+
+clean:
+	rm -rf $(VENV) .pytest_cache .hypothesis

@@ -1,0 +1,3 @@
+from quatgrasp.cli import app
+
+app()
