@@ -5,10 +5,28 @@ Exit codes: 0 success, 1 a verdict failed (e.g. `sweep --fail-under`), 2 bad inp
 
 from __future__ import annotations
 
+import click
 import typer
+from typer.core import TyperGroup
+
+from quatgrasp.errors import InputError
+
+
+class _Commands(TyperGroup):
+    """Turns bad input raised anywhere below a command into `error: ...` lines and exit status 2."""
+
+    def invoke(self, ctx: click.Context):  # noqa: D401 - click API
+        try:
+            return super().invoke(ctx)
+        except InputError as exc:
+            for line in str(exc).splitlines() or ["bad input"]:
+                click.echo(f"error: {line}", err=True)
+            ctx.exit(2)
+
 
 app = typer.Typer(
     name="quatgrasp",
+    cls=_Commands,
     help="Grasp orientation search with BaMSOO on S^3, simulated in MuJoCo, scored by GWS quality.",
     no_args_is_help=True,
     add_completion=False,
