@@ -1,0 +1,1 @@
+"""Experiments: YAML configs, the MCAP evaluation log, the runner (`quatgrasp run`, `--resume`), summary.json."""

@@ -1,0 +1,281 @@
+"""Experiment configs: safe YAML, validated by pydantic, every problem reported at once.
+
+A config names an object mesh, how its rim points are chosen, the gripper, the optimiser and the simulator
+settings. Paths inside a file are relative to that file; paths given with `--set` are relative to the
+working folder. Unknown keys are rejected so a typo never silently falls back to a default.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import json
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from quatgrasp.errors import InputError
+
+# Keys holding file paths, as dotted locations; their values are made absolute while loading.
+PATH_KEYS = ("object.mesh", "gripper.model")
+# Gripper names resolved by quatgrasp.sim.load_gripper; any other value of gripper.model is a path.
+BUNDLED_GRIPPERS = ("sdh", "parallel_jaw")
+
+
+class ConfigError(InputError):
+    """A config file or override is invalid; the message has one line per problem, naming the field."""
+
+
+class _Section(BaseModel):
+    """Base of every config section: unknown keys are errors, values are checked on assignment too."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class ObjectConfig(_Section):
+    """The object to grasp: its mesh (metres after `scale`), which axis is up, mass or density, friction."""
+
+    mesh: Path
+    scale: float = Field(1.0, gt=0)
+    up_axis: Literal["x", "y", "z", "-x", "-y", "-z"] = "z"
+    mass: float | None = Field(None, gt=0)
+    density: float | None = Field(None, gt=0)
+    friction: float = Field(0.8, ge=0)
+
+    @field_validator("mesh")
+    @classmethod
+    def _mesh_exists(cls, mesh: Path) -> Path:
+        if not mesh.is_file():
+            raise ValueError(f"file not found: {mesh}")
+        return mesh
+
+    @model_validator(mode="after")
+    def _mass_or_density(self) -> ObjectConfig:
+        if self.mass is not None and self.density is not None:
+            raise ValueError("give mass or density, not both")
+        return self
+
+
+class RimPointsConfig(_Section):
+    """Where the gripper is placed: `count` points sampled with `seed`, or an explicit list of xyz."""
+
+    count: int = Field(5, ge=1)
+    seed: int = 0
+    points: list[tuple[float, float, float]] | None = None
+
+    @model_validator(mode="after")
+    def _count_matches_points(self) -> RimPointsConfig:
+        if self.points is not None:
+            if not self.points:
+                raise ValueError("points: give at least one point or leave it out")
+            if "count" in self.model_fields_set and self.count != len(self.points):
+                raise ValueError(f"count is {self.count} but {len(self.points)} points are listed")
+            object.__setattr__(self, "count", len(self.points))
+        return self
+
+
+class GripperConfig(_Section):
+    """The hand: a bundled model name or an MJCF path, its grasp preset, and the approach distance (m)."""
+
+    model: str = "sdh"
+    preset: str = "par"
+    approach: float = Field(0.0, ge=0)
+
+
+class OptimizerOptions(BaseModel):
+    """Options passed to `quatgrasp.optim.maximize`; the common ones are checked here, others pass through."""
+
+    model_config = ConfigDict(extra="allow")
+
+    domain: Literal["so3", "s3"] | None = None
+    split: str | None = None
+    kernel: str | None = None
+    eta: float | None = Field(None, gt=0, lt=1)
+    h_max: str | float | None = None
+
+
+class OptimizerConfig(_Section):
+    """The search: method, budget (real evaluations per rim point), seed and method options."""
+
+    method: str = "bamsoo"
+    budget: int = Field(300, gt=0)
+    seed: int = 0
+    options: OptimizerOptions = Field(default_factory=OptimizerOptions)
+
+    @field_validator("method")
+    @classmethod
+    def _known_method(cls, method: str) -> str:
+        from quatgrasp.optim import METHODS
+
+        if method not in METHODS:
+            raise ValueError(f"unknown method '{method}'; choose one of {', '.join(sorted(METHODS))}")
+        return method
+
+
+class Config(_Section):
+    """A whole experiment. Defaults follow the paper: 5 rim points, 300 evaluations, BaMSOO, SDH PAR."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$", max_length=80)
+    object: ObjectConfig
+    rim_points: RimPointsConfig = Field(default_factory=RimPointsConfig)
+    gripper: GripperConfig = Field(default_factory=GripperConfig)
+    optimizer: OptimizerConfig = Field(default_factory=OptimizerConfig)
+    sim: dict[str, Any] = Field(default_factory=dict)
+
+    @field_validator("sim")
+    @classmethod
+    def _known_sim_settings(cls, sim: dict[str, Any]) -> dict[str, Any]:
+        if not sim:
+            return sim
+        from quatgrasp.sim import SimSettings
+
+        known = {field.name for field in dataclasses.fields(SimSettings)}
+        unknown = sorted(set(sim) - known)
+        if unknown:
+            raise ValueError(f"unknown key(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
+        try:
+            SimSettings(**sim)
+        except (TypeError, ValueError) as error:
+            raise ValueError(str(error)) from error
+        return sim
+
+    def resolved(self) -> dict[str, Any]:
+        """The full config with defaults filled in and absolute paths, ready for JSON or YAML."""
+        return self.model_dump(mode="json")
+
+    def digest(self) -> str:
+        """A short hash of the resolved config: equal configs give equal digests."""
+        return config_digest(self.resolved())
+
+
+def config_digest(resolved: dict[str, Any]) -> str:
+    """12 hex digits of SHA-256 over the canonical JSON of a resolved config (key order does not matter)."""
+    canonical = json.dumps(resolved, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()[:12]
+
+
+def _plain(bound: Any) -> str:
+    """A numeric bound as people write it: 0 rather than 0.0."""
+    return f"{bound:g}" if isinstance(bound, float) else str(bound)
+
+
+def _describe(error: dict[str, Any]) -> str:
+    """One pydantic error as 'dotted.path: message', worded for people rather than for pydantic."""
+    location = ".".join(str(part) for part in error["loc"])
+    kind, context = error["type"], error.get("ctx", {})
+    messages = {
+        "missing": "required",
+        "extra_forbidden": "unknown key",
+        "greater_than": f"must be > {_plain(context.get('gt'))}",
+        "greater_than_equal": f"must be >= {_plain(context.get('ge'))}",
+        "less_than": f"must be < {_plain(context.get('lt'))}",
+        "less_than_equal": f"must be <= {_plain(context.get('le'))}",
+        "literal_error": f"must be one of {context.get('expected')}",
+        "int_parsing": "must be an integer",
+        "int_type": "must be an integer",
+        "int_from_float": "must be an integer",
+        "float_parsing": "must be a number",
+        "float_type": "must be a number",
+        "string_type": "must be a string",
+        "model_type": "must be a mapping of keys to values",
+        "dict_type": "must be a mapping of keys to values",
+        "string_pattern_mismatch": "must be letters, digits, '_', '.', '-' (a folder name)",
+    }
+    if kind in messages:
+        message = messages[kind]
+    else:
+        message = str(error["msg"]).removeprefix("Value error, ")
+    return f"{location}: {message}" if location else message
+
+
+def _parse_override(override: str) -> tuple[list[str], Any]:
+    """Split 'a.b.c=value' into its key path and its value, parsed as a YAML scalar."""
+    key, separator, text = override.partition("=")
+    if not separator or not key.strip():
+        raise ConfigError(f"--set {override}: expected KEY=VALUE, e.g. optimizer.budget=50")
+    try:
+        value = yaml.safe_load(text) if text.strip() else None
+    except yaml.YAMLError as error:
+        raise ConfigError(f"--set {override}: value is not valid YAML ({error.problem})") from error
+    return [part.strip() for part in key.split(".")], value
+
+
+def apply_overrides(raw: dict, overrides: list[str]) -> dict:
+    """A copy of `raw` with each 'a.b.c=value' override set (intermediate mappings created as needed)."""
+    result = copy.deepcopy(raw)
+    problems = []
+    for override in overrides:
+        try:
+            keys, value = _parse_override(override)
+        except ConfigError as error:
+            problems.append(str(error))
+            continue
+        node = result
+        for depth, key in enumerate(keys[:-1]):
+            child = node.setdefault(key, {})
+            if not isinstance(child, dict):
+                problems.append(f"--set {override}: {'.'.join(keys[: depth + 1])} is not a mapping")
+                break
+            node = child
+        else:
+            node[keys[-1]] = value
+    if problems:
+        raise ConfigError("\n".join(problems))
+    return result
+
+
+def _absolute_paths(raw: dict, base: Path) -> dict:
+    """Make the path-valued keys of `raw` absolute against `base` (in place); bundled gripper names stay."""
+    for dotted in PATH_KEYS:
+        *parents, leaf = dotted.split(".")
+        node = raw
+        for key in parents:
+            node = node.get(key) if isinstance(node, dict) else None
+        if not isinstance(node, dict) or not isinstance(node.get(leaf), str):
+            continue
+        value = node[leaf]
+        if dotted == "gripper.model" and value in BUNDLED_GRIPPERS:
+            continue
+        node[leaf] = str((base / Path(value).expanduser()).resolve())
+    return raw
+
+
+def _read_yaml(path: Path) -> dict:
+    """The top-level mapping of a YAML file, read with the safe loader."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError as error:
+        raise ConfigError(f"{path}: config file not found") from error
+    except (OSError, UnicodeDecodeError) as error:
+        raise ConfigError(f"{path}: cannot read config ({error})") from error
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
+        raise ConfigError(f"{where}: invalid YAML ({getattr(error, 'problem', error)})") from error
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: the config must be a mapping of keys to values")
+    return raw
+
+
+def validate_config(raw: dict, source: str = "config") -> Config:
+    """A `Config` from an already path-resolved dict, or ConfigError listing every problem."""
+    try:
+        return Config.model_validate(raw)
+    except ValidationError as error:
+        lines = [_describe(problem) for problem in error.errors(include_url=False)]
+        raise ConfigError(f"{source}: invalid config\n" + "\n".join(lines)) from None
+
+
+def load_config(path: Path, overrides: list[str] = ()) -> Config:
+    """Read, override and validate a config file; raises ConfigError with one line per problem."""
+    path = Path(path)
+    raw = _absolute_paths(_read_yaml(path), path.resolve().parent)
+    raw = _absolute_paths(apply_overrides(raw, list(overrides)), Path.cwd())
+    return validate_config(raw, source=str(path))

@@ -1,0 +1,198 @@
+"""The run's MCAP log: one JSON message per evaluation, the gripper pose for Foxglove, the config as metadata.
+
+Crash safety (DESIGN.md section 7): the writer keeps its open chunk in memory, so every evaluation is
+flushed as its own chunk and the file is finished in `finally`. An unfinished file (kill -9) cannot be read
+by the seeking reader; `read_evaluations` then salvages every complete chunk with the non-seeking reader.
+The log is marked complete (metadata `quatgrasp.run`) only when every rim point used its whole budget.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from mcap.exceptions import McapError
+from mcap.reader import NonSeekingReader, make_reader
+from mcap.writer import CompressionType, Writer
+
+from quatgrasp import __version__
+from quatgrasp.errors import InputError
+
+EVALUATION_TOPIC = "/quatgrasp/evaluation"
+EVALUATION_SCHEMA_NAME = "quatgrasp.Evaluation"
+POSE_TOPIC = "/quatgrasp/gripper_pose"
+POSE_SCHEMA_NAME = "foxglove.PoseInFrame"
+CONFIG_METADATA = "quatgrasp.config"
+RUN_METADATA = "quatgrasp.run"
+# The frame the poses are expressed in: the object's frame (z up, metres), as in quatgrasp.sim.
+OBJECT_FRAME = "object"
+
+_VECTOR3 = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
+_QUATERNION = {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4,
+               "description": "unit quaternion (w, x, y, z)"}
+
+EVALUATION_SCHEMA: dict[str, Any] = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": EVALUATION_SCHEMA_NAME,
+    "description": "One simulated grasp orientation at one rim point, with everything needed to rescore it.",
+    "type": "object",
+    "properties": {
+        "rim_index": {"type": "integer", "minimum": 0},
+        "rim_point": _VECTOR3,
+        "iteration": {"type": "integer", "minimum": 1, "description": "1-based, per rim point"},
+        "quaternion": _QUATERNION,
+        "angles": {**_VECTOR3, "description": "hyperspherical chart (phi, psi, theta), radians"},
+        "cell": {
+            "type": ["object", "null"],
+            "properties": {"depth": {"type": "integer"}, "lower": _VECTOR3, "upper": _VECTOR3},
+        },
+        "status": {"type": "string"},
+        "objective": {"type": "number"},
+        "epsilon": {"type": "number"},
+        "volume": {"type": "number"},
+        "contacts": {
+            "type": "array",
+            "items": {
+                "type": "object",
+                "properties": {
+                    "point": _VECTOR3,
+                    "normal": {**_VECTOR3, "description": "unit normal pointing into the object"},
+                    "mu": {"type": "number"},
+                },
+                "required": ["point", "normal", "mu"],
+            },
+        },
+        "center": _VECTOR3,
+        "torque_scale": {"type": "number"},
+        "cone_edges": {"type": "integer"},
+        "wall_time_s": {"type": "number"},
+        "flange_pos": _VECTOR3,
+        "flange_quat": _QUATERNION,
+        "tcp": _VECTOR3,
+        "finger_joints": {"type": "object", "additionalProperties": {"type": "number"}},
+        "object_pos": _VECTOR3,
+        "object_quat": _QUATERNION,
+    },
+    "required": ["rim_index", "iteration", "quaternion", "angles", "cell", "status", "objective", "epsilon",
+                 "volume", "contacts", "center", "torque_scale", "cone_edges", "wall_time_s"],
+}
+
+# Foxglove's well-known schema (https://docs.foxglove.dev/docs/visualization/message-schemas/pose-in-frame).
+_XYZ = {"type": "object", "properties": {axis: {"type": "number"} for axis in "xyz"}}
+POSE_SCHEMA: dict[str, Any] = {
+    "title": POSE_SCHEMA_NAME,
+    "description": "A timestamped pose for an object or reference frame in 3D space",
+    "type": "object",
+    "properties": {
+        "timestamp": {"type": "object", "properties": {"sec": {"type": "integer", "minimum": 0},
+                                                        "nsec": {"type": "integer", "minimum": 0}}},
+        "frame_id": {"type": "string"},
+        "pose": {
+            "type": "object",
+            "properties": {
+                "position": _XYZ,
+                "orientation": {"type": "object",
+                                "properties": {axis: {"type": "number"} for axis in "xyzw"}},
+            },
+        },
+    },
+}
+
+
+def pose_message(record: dict[str, Any], log_time_ns: int) -> dict[str, Any] | None:
+    """The flange pose of an evaluation record as a foxglove.PoseInFrame, or None if it has no pose."""
+    position, quaternion = record.get("flange_pos"), record.get("flange_quat")
+    if position is None or quaternion is None:
+        return None
+    w, x, y, z = quaternion
+    return {
+        "timestamp": {"sec": log_time_ns // 1_000_000_000, "nsec": log_time_ns % 1_000_000_000},
+        "frame_id": OBJECT_FRAME,
+        "pose": {"position": dict(zip("xyz", position)), "orientation": {"x": x, "y": y, "z": z, "w": w}},
+    }
+
+
+class EvaluationLog:
+    """Writes `evaluations.mcap`; use as a context manager so the file is finished even on errors."""
+
+    def __init__(self, path: Path, resolved_config: dict[str, Any]) -> None:
+        self.path = Path(path)
+        self._stream = open(self.path, "wb")
+        self._writer = Writer(self._stream, compression=CompressionType.NONE)
+        self._writer.start(profile="", library=f"quatgrasp {__version__}")
+        evaluation_schema = self._writer.register_schema(
+            EVALUATION_SCHEMA_NAME, "jsonschema", json.dumps(EVALUATION_SCHEMA).encode())
+        pose_schema = self._writer.register_schema(POSE_SCHEMA_NAME, "jsonschema", json.dumps(POSE_SCHEMA).encode())
+        self._evaluation_channel = self._writer.register_channel(EVALUATION_TOPIC, "json", evaluation_schema)
+        self._pose_channel = self._writer.register_channel(POSE_TOPIC, "json", pose_schema)
+        self._writer.add_metadata(CONFIG_METADATA, {"config": json.dumps(resolved_config, sort_keys=True)})
+        self._writer.flush()
+        self._sequence = 0
+        self._closed = False
+
+    def write(self, record: dict[str, Any]) -> None:
+        """Append one evaluation record (and its gripper pose) and flush it to disk."""
+        log_time = time.time_ns()
+        self._sequence += 1
+        self._writer.add_message(self._evaluation_channel, log_time, json.dumps(record).encode(), log_time,
+                                 self._sequence)
+        pose = pose_message(record, log_time)
+        if pose is not None:
+            self._writer.add_message(self._pose_channel, log_time, json.dumps(pose).encode(), log_time,
+                                     self._sequence)
+        self._writer.flush()
+
+    def mark_complete(self) -> None:
+        """Record that the run finished every rim point's budget (read back by `read_evaluations`)."""
+        self._writer.add_metadata(RUN_METADATA, {"complete": "true", "evaluations": str(self._sequence)})
+
+    def close(self) -> None:
+        """Finish the MCAP (summary, indexes, footer) and close the file; safe to call twice."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._writer.finish()
+        finally:
+            self._stream.close()
+
+    def __enter__(self) -> EvaluationLog:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, error: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        self.close()
+
+
+def _finished_and_complete(path: Path) -> tuple[bool, bool]:
+    """(the file is a finished MCAP, it carries the run-complete mark)."""
+    try:
+        with open(path, "rb") as stream:
+            metadata = list(make_reader(stream).iter_metadata())
+    except (McapError, EOFError, ValueError, OSError, AssertionError, KeyError, IndexError):
+        return False, False
+    return True, any(item.name == RUN_METADATA and item.metadata.get("complete") == "true" for item in metadata)
+
+
+def read_evaluations(path: Path) -> tuple[list[dict[str, Any]], bool]:
+    """Every evaluation record in the log, in file order, and whether the run is complete.
+
+    Works on unfinished files (a killed run): complete chunks are salvaged, the torn tail is dropped.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: evaluation log not found")
+    finished, complete = _finished_and_complete(path)
+    records: list[dict[str, Any]] = []
+    with open(path, "rb") as stream:
+        messages = NonSeekingReader(stream).iter_messages(topics=[EVALUATION_TOPIC], log_time_order=False)
+        try:
+            for _schema, _channel, message in messages:
+                records.append(json.loads(message.data))
+        except Exception:  # noqa: BLE001 - a torn tail after kill -9 raises whatever the parser hits
+            if finished:
+                raise
+    return records, complete

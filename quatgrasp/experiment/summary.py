@@ -1,0 +1,97 @@
+"""`summary.json`: per rim point the best grasp found (what a robot needs), plus provenance of the run."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+from collections.abc import Sequence
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from quatgrasp import __version__
+from quatgrasp.experiment.config import config_digest
+
+SUMMARY_FILE = "summary.json"
+# The parts of an evaluation record a robot needs to execute the grasp.
+GRASP_KEYS = ("flange_pos", "flange_quat", "tcp", "finger_joints", "object_pos", "object_quat")
+_PACKAGES = ("mujoco", "numpy", "scipy", "trimesh", "mcap", "pydantic")
+
+
+def _versions() -> dict[str, str | None]:
+    """Versions of quatgrasp, Python and the packages that decide the numbers."""
+    versions: dict[str, str | None] = {"quatgrasp": __version__, "python": platform.python_version()}
+    for package in _PACKAGES:
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = None
+    return versions
+
+
+def git_hash() -> str | None:
+    """The commit of the quatgrasp checkout (suffixed '-dirty' with local changes), or None if not a checkout."""
+    source = Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=source, capture_output=True, text=True,
+                                timeout=5, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=source,
+                               capture_output=True, text=True, timeout=5, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return f"{commit}-dirty" if dirty else commit
+
+
+def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequence[dict[str, Any]],
+                        wall_time_s: float) -> dict[str, Any]:
+    """The summary of one rim point's evaluations: best (earliest on ties) and first success."""
+    ordered = sorted(records, key=lambda record: record["iteration"])
+    best = max(ordered, key=lambda record: record["objective"], default=None)
+    first_success = next((record["iteration"] for record in ordered if record["status"] == "success"), None)
+    return {
+        "rim_index": rim_index,
+        "point": [float(value) for value in point],
+        "best_quaternion": best["quaternion"] if best else None,
+        "best_objective": best["objective"] if best else None,
+        "best_epsilon": best["epsilon"] if best else None,
+        "status": best["status"] if best else None,
+        "best_iteration": best["iteration"] if best else None,
+        "evaluations": len(ordered),
+        "first_success": first_success,
+        "wall_time_s": float(wall_time_s),
+        "best_grasp": {key: best.get(key) for key in GRASP_KEYS} if best else None,
+    }
+
+
+def summarize(config_resolved: dict[str, Any], records: Sequence[dict[str, Any]],
+              rim_points: Sequence[Sequence[float]], complete: bool, wall_times: Sequence[float]) -> dict[str, Any]:
+    """The whole run's summary: one entry per rim point (in order) plus config digest, versions, git hash."""
+    optimizer = config_resolved["optimizer"]
+    by_rim: dict[int, list[dict[str, Any]]] = {index: [] for index in range(len(rim_points))}
+    for record in records:
+        by_rim.setdefault(record["rim_index"], []).append(record)
+    return {
+        "name": config_resolved["name"],
+        "config_digest": config_digest(config_resolved),
+        "method": optimizer["method"],
+        "budget": optimizer["budget"],
+        "seed": optimizer["seed"],
+        "complete": bool(complete),
+        "evaluations": len(records),
+        "wall_time_s": float(sum(wall_times)),
+        "rim_points": [summarize_rim_point(index, point, by_rim[index], wall_times[index])
+                       for index, point in enumerate(rim_points)],
+        "versions": _versions(),
+        "git": git_hash(),
+    }
+
+
+def write_summary(run_dir: Path, summary: dict[str, Any]) -> Path:
+    """Write `run_dir/summary.json` atomically (a reader never sees half a file) and return its path."""
+    target = Path(run_dir) / SUMMARY_FILE
+    partial = target.with_suffix(".json.partial")
+    partial.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    os.replace(partial, target)
+    return target
