@@ -1,0 +1,116 @@
+"""The partition tree and the optimistic sweep shared by SOO and BaMSOO.
+
+Leaves are kept in one heap per depth, keyed by value: a sweep only ever expands the best leaf of a depth,
+and a leaf's value never changes, so the heap top is always the leaf to look at. The partition lives in the
+chart's own frame; `Objective` rotates each point by the seed's global rotation before f sees it.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+from quatgrasp.errors import InputError
+from quatgrasp.geometry.cells import SPLITS, Cell, root_cell
+from quatgrasp.optim.objective import BudgetExhausted, Objective
+
+
+@dataclass(eq=False)
+class Node:
+    """A leaf: its cell and value g; `real` is True when g is f itself (evaluated or inherited from f)."""
+
+    cell: Cell
+    value: float
+    real: bool
+
+
+def depth_limit(h_max: str | int) -> Callable[[int], int]:
+    """h_max(n) after n expansions: `"sqrt"` (the usual n^0.5) or a fixed positive integer."""
+    if h_max == "sqrt":
+        return lambda n: math.isqrt(n)
+    if isinstance(h_max, int) and not isinstance(h_max, bool) and h_max > 0:
+        return lambda n: h_max
+    raise InputError(f"h_max: expected 'sqrt' or a positive integer, got {h_max!r}")
+
+
+def check_split(split: str) -> str:
+    """`split` if it names a known split, else InputError naming the option."""
+    if split not in SPLITS:
+        raise InputError(f"split: unknown split '{split}' (expected one of {', '.join(SPLITS)})")
+    return split
+
+
+class PartitionTree:
+    """Leaves grouped by depth in max-heaps (ties: the older leaf first, so the search is deterministic)."""
+
+    def __init__(self) -> None:
+        self._heaps: list[list[tuple[float, int, Node]]] = []
+        self._order = 0
+        self.node_count = 0
+
+    def push(self, node: Node) -> None:
+        """Add a leaf."""
+        depth = node.cell.depth
+        while len(self._heaps) <= depth:
+            self._heaps.append([])
+        heapq.heappush(self._heaps[depth], (-node.value, self._order, node))
+        self._order += 1
+        self.node_count += 1
+
+    @property
+    def depth(self) -> int:
+        """The deepest level that has ever held a node."""
+        return len(self._heaps) - 1
+
+    def shallowest_leaf_depth(self) -> int:
+        """The depth of the shallowest leaf (the tree always has one)."""
+        return next(h for h, heap in enumerate(self._heaps) if heap)
+
+    def best(self, depth: int) -> Node | None:
+        """The leaf of best value at `depth`, or None."""
+        heap = self._heaps[depth]
+        return heap[0][2] if heap else None
+
+    def pop(self, depth: int) -> Node:
+        """Remove and return the best leaf at `depth` (it is being expanded)."""
+        return heapq.heappop(self._heaps[depth])[2]
+
+
+def optimistic_search(
+    objective: Objective,
+    domain: str,
+    h_max: str | int,
+    expand: Callable[[Node], Iterable[Node]],
+) -> PartitionTree:
+    """Run SOO-style sweeps until the budget is spent; `expand(parent)` gives the valued children.
+
+    Per sweep, from depth 0 to min(depth(T), h_max(n)), the best leaf of each depth is expanded if it beats
+    every leaf expanded before it in this sweep. h_max(n) is never below the shallowest leaf's depth, so a
+    sweep always expands at least one leaf (a slowly growing h_max can otherwise spin forever).
+    """
+    limit = depth_limit(h_max)
+    tree = PartitionTree()
+    root = root_cell(domain)
+    try:
+        value, _ = objective(root.quaternion, root)
+        tree.push(Node(root, value, True))
+        expansions = 0
+        while not objective.exhausted:
+            best_so_far = -math.inf
+            deepest = min(tree.depth, max(limit(expansions), tree.shallowest_leaf_depth()))
+            for depth in range(deepest + 1):
+                leaf = tree.best(depth)
+                if leaf is None or leaf.value <= best_so_far:
+                    continue
+                tree.pop(depth)
+                for child in expand(leaf):
+                    tree.push(child)
+                best_so_far = leaf.value
+                expansions += 1
+                if objective.exhausted:
+                    break
+    except BudgetExhausted:
+        pass
+    return tree
