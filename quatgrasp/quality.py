@@ -16,18 +16,21 @@ Conventions (Ferrari & Canny 1992, Miller & Allen's GraspIt!; DESIGN.md section 
 - Signed epsilon of a wrench set ``W``:
   * origin strictly inside ``conv(W)``: the radius of the largest ball about the origin inside the hull,
     i.e. the smallest offset of a hull facet plane from the origin (> 0, the classic Ferrari-Canny value);
-  * origin outside a full-dimensional hull: minus the Euclidean distance from the origin to the hull
-    (< 0). The distance, not the most violated facet plane: that plane's offset is not monotone when a
-    wrench is added (measured: 44 of 300 random 3-D hulls got worse by adding a point), while the distance
-    is, so epsilon never decreases when a contact is added to a non-degenerate grasp, and it is continuous
-    through 0, which gives an optimiser a slope to climb towards force closure;
-  * degenerate hull (fewer than ``d + 1`` affinely independent wrenches, e.g. two antipodal point
-    contacts, or no contact at all): 0.0 — no force closure, never an exception.
+  * origin outside the hull: minus the Euclidean distance from the origin to the hull (< 0). The
+    distance, not the most violated facet plane: that plane's offset is not monotone when a wrench is
+    added (measured: 44 of 300 random 3-D hulls got worse by adding a point), while the distance is, so
+    epsilon never decreases when a contact is added, and it is continuous through 0, which gives an
+    optimiser a slope to climb towards force closure. It needs no hull, so it also grades degenerate sets
+    (contacts all pushing one way span a flat hull 1 away from the origin: epsilon -1);
+  * origin in a degenerate hull (fewer than ``d + 1`` affinely independent wrenches, e.g. two antipodal
+    point contacts, whose wrenches span 5 of 6 dimensions around the origin), or no contact at all: 0.0 —
+    no force closure, never an exception.
 - Volume: the ``d``-dimensional volume of the hull (0.0 when degenerate).
 
-Qhull is used without joggling ("QJ" would invent a full-dimensional hull); rank deficiency is detected
-first from the singular values of the centred wrenches, and any remaining ``QhullError`` counts as
-degenerate.
+Order of work: the distance to the hull by non-negative least squares (cheap; it settles every grasp
+without closure), then, only when the origin is in the hull, rank deficiency from the singular values of
+the centred wrenches, then qhull without joggling ("QJ" would invent a full-dimensional hull) for the
+facets; a remaining ``QhullError`` counts as degenerate.
 """
 
 from __future__ import annotations
@@ -161,23 +164,19 @@ def _distance_to_hull(W: np.ndarray) -> float:
 def epsilon_from_wrenches(wrenches: ArrayLike) -> float:
     """Signed L1 (Ferrari-Canny) quality of a wrench set (m, d): > 0 exactly when the origin is strictly inside.
 
-    Inside: radius of the largest origin-centred ball in the hull. Outside a full-dimensional hull: minus
-    the distance from the origin to the hull. Degenerate hull or no wrench: 0.0. Never raises on geometry.
+    Inside: radius of the largest origin-centred ball in the hull. Outside: minus the distance from the
+    origin to the hull. Origin in a degenerate (flat) hull, or no wrench: 0.0. Never raises on geometry.
     """
     W = _as_wrenches(wrenches)
-    m, d = W.shape
-    if m == 0:
+    if len(W) == 0:
         return 0.0
-    if d == 1:
-        low, high = W.min(), W.max()
-        return 0.0 if high - low <= _RANK_TOLERANCE * max(abs(high), abs(low), 1e-300) else float(min(high, -low))
-    if _is_degenerate(W):
-        return 0.0
+    if W.shape[1] == 1:
+        return float(min(W.max(), -W.min()))
     # Outside: a least-squares problem answers, far cheaper than the hull (most grasps lack closure).
     distance = _distance_to_hull(W)
     if distance > _INSIDE_TOLERANCE * max(float(np.abs(W).max()), 1e-300):
         return -distance
-    hull = _hull(W)
+    hull = None if _is_degenerate(W) else _hull(W)
     if hull is None:
         return 0.0
     # Qhull facets: a . x + b <= 0 inside, |a| = 1, so -b is the origin's signed distance inside each plane.
