@@ -44,7 +44,7 @@ def test_overrides_are_typed_and_validated(config_file: Path) -> None:
                                        "rim_points.points=[[0, 0, 0.06], [0.02, 0, 0.06]]"])
     assert config.optimizer.budget == 50
     assert config.object.scale == 0.01
-    assert config.optimizer.options.eta == 0.1
+    assert config.optimizer.options["eta"] == 0.1
     assert config.rim_points.count == 2
 
 
@@ -57,7 +57,7 @@ def test_every_problem_is_reported_at_once_with_its_dotted_path(config_file: Pat
     assert "object.scale: must be > 0" in lines
     assert "gripper.approch: unknown key" in lines
     assert any(line.startswith("object.up_axis: must be one of") for line in lines)
-    assert "optimizer.options.eta: must be < 1" in lines
+    assert "optimizer.options: eta: must be in (0, 1), got 2" in lines
     assert isinstance(caught.value, InputError)
 
 
@@ -81,9 +81,17 @@ def test_explicit_points_and_a_different_count_disagree(config_file: Path) -> No
         load_config(config_file, ["rim_points.points=[[0, 0]]"])
 
 
-def test_unknown_method_lists_the_known_ones(config_file: Path) -> None:
+def test_unknown_method_or_option_lists_the_known_ones(config_file: Path) -> None:
     with pytest.raises(ConfigError, match="optimizer.method: unknown method 'bamso'; choose one of .*bamsoo"):
         load_config(config_file, ["optimizer.method=bamso"])
+    with pytest.raises(ConfigError, match="optimizer.options: unknown option.s. kapa for bamsoo; known: .*kappa"):
+        load_config(config_file, ["optimizer.options.kapa=3"])
+
+
+def test_options_are_pinned_with_the_method_defaults(config_file: Path) -> None:
+    options = load_config(config_file, ["optimizer.options.domain=s3"]).optimizer.options
+    assert options["domain"] == "s3"
+    assert {"split", "kernel", "eta", "h_max"} <= set(options)
 
 
 def test_yaml_problems_name_the_file(tmp_path: Path) -> None:

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 from quatgrasp.errors import InputError
 
@@ -40,7 +40,7 @@ class ObjectConfig(_Section):
 
     mesh: Path
     scale: float = Field(1.0, gt=0)
-    up_axis: Literal["x", "y", "z", "-x", "-y", "-z"] = "z"
+    up_axis: Literal["auto", "x", "y", "z", "-x", "-y", "-z"] = "auto"
     mass: float | None = Field(None, gt=0)
     density: float | None = Field(None, gt=0)
     friction: float = Field(0.8, ge=0)
@@ -60,10 +60,15 @@ class ObjectConfig(_Section):
 
 
 class RimPointsConfig(_Section):
-    """Where the gripper is placed: `count` points sampled with `seed`, or an explicit list of xyz."""
+    """Where the gripper is placed: `count` points of `kinds` sampled with `seed`, or an explicit xyz list.
+
+    Kinds (see quatgrasp.objects.rim): "lip" (the top), "boundary" (open mesh edges), "edges" (sharp
+    feature edges such as a goblet's stem joints).
+    """
 
     count: int = Field(5, ge=1)
-    seed: int = 0
+    seed: int = Field(0, ge=0)
+    kinds: list[Literal["lip", "boundary", "edges"]] = Field(["lip", "boundary"], min_length=1)
     points: list[tuple[float, float, float]] | None = None
 
     @model_validator(mode="after")
@@ -85,25 +90,18 @@ class GripperConfig(_Section):
     approach: float = Field(0.0, ge=0)
 
 
-class OptimizerOptions(BaseModel):
-    """Options passed to `quatgrasp.optim.maximize`; the common ones are checked here, others pass through."""
-
-    model_config = ConfigDict(extra="allow")
-
-    domain: Literal["so3", "s3"] | None = None
-    split: str | None = None
-    kernel: str | None = None
-    eta: float | None = Field(None, gt=0, lt=1)
-    h_max: str | float | None = None
-
-
 class OptimizerConfig(_Section):
-    """The search: method, budget (real evaluations per rim point), seed and method options."""
+    """The search: method, budget (real evaluations per rim point), seed and the method's options.
+
+    `options` are those of `quatgrasp.optim.maximize` for the method (`domain`, `split`, `kernel`, `eta`,
+    `h_max`, ...); they are checked by a one-evaluation dry run of the optimiser and stored with the
+    method's defaults filled in, so the resolved config pins every setting.
+    """
 
     method: str = "bamsoo"
     budget: int = Field(300, gt=0)
-    seed: int = 0
-    options: OptimizerOptions = Field(default_factory=OptimizerOptions)
+    seed: int = Field(0, ge=0)
+    options: dict[str, Any] = Field(default_factory=dict, validate_default=True)
 
     @field_validator("method")
     @classmethod
@@ -113,6 +111,24 @@ class OptimizerConfig(_Section):
         if method not in METHODS:
             raise ValueError(f"unknown method '{method}'; choose one of {', '.join(sorted(METHODS))}")
         return method
+
+    @field_validator("options")
+    @classmethod
+    def _options_of_the_method(cls, options: dict[str, Any], info: ValidationInfo) -> dict[str, Any]:
+        from quatgrasp.optim import default_options, maximize
+
+        method = info.data.get("method")
+        if method is None:
+            return options
+        defaults = default_options(method)
+        unknown = sorted(set(options) - set(defaults))
+        if unknown:
+            raise ValueError(f"unknown option(s) {', '.join(unknown)} for {method}; known: {', '.join(defaults)}")
+        try:
+            maximize(lambda q: 0.0, method=method, budget=1, seed=0, **options)
+        except (InputError, TypeError, ValueError) as error:
+            raise ValueError(str(error)) from None
+        return {**defaults, **options}
 
 
 class Config(_Section):
