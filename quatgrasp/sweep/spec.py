@@ -7,6 +7,8 @@ A sweep file (YAML, read safely)::
     matrix:                        # dotted config keys -> lists of values; their Cartesian product
       optimizer.method: [bamsoo, random]
       optimizer.seed: [0, 1]
+      optimizer:                   # a mapping value sets several keys below its key at once;
+        - {label: paper, method: bamsoo, options.domain: s3}   # `label` names it in run names
     set:                           # optional overrides applied to every run
       optimizer.budget: 20
 
@@ -32,6 +34,8 @@ from quatgrasp.experiment.config import (BUNDLED_GRIPPERS, PATH_KEYS, Config, Co
 SWEEP_KEYS = ("name", "base", "matrix", "set")
 #: The implicit matrix axis of a sweep with several base configs; its values are the configs' file stems.
 BASE_AXIS = "base"
+#: The entry of a mapping matrix value that names it (not a config key).
+LABEL_KEY = "label"
 _NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
@@ -138,6 +142,27 @@ def _parse_bases(raw: Any, path: Path, problems: list[str]) -> list[Path]:
     return bases
 
 
+def _resolve_matrix_value(key: str, value: Any, folder: Path) -> Any:
+    """A matrix value with its path values made absolute; mapping values per sub-key."""
+    if isinstance(value, dict):
+        return {sub: _absolute_path_value(f"{key}.{sub}", item, folder) for sub, item in value.items()}
+    return _absolute_path_value(key, value, folder)
+
+
+def value_overrides(key: str, value: Any) -> list[str]:
+    """The overrides of one matrix value: `key=value`, or `key.sub=item` per entry of a mapping value."""
+    if isinstance(value, dict):
+        return [format_override(f"{key}.{sub}", item) for sub, item in value.items() if sub != LABEL_KEY]
+    return [format_override(key, value)]
+
+
+def matrix_label(value: Any) -> Any:
+    """How a matrix value appears in run names and tables: a mapping by its `label` (or its values joined)."""
+    if isinstance(value, dict):
+        return value.get(LABEL_KEY) or "-".join(value_label(item) for sub, item in value.items() if sub != LABEL_KEY)
+    return value
+
+
 def _parse_matrix(raw: Any, path: Path, problems: list[str]) -> dict[str, list[Any]]:
     """The matrix: dotted keys -> non-empty lists of distinct values, path values made absolute."""
     if not isinstance(raw, dict) or not raw:
@@ -152,9 +177,16 @@ def _parse_matrix(raw: Any, path: Path, problems: list[str]) -> dict[str, list[A
         if not isinstance(values, list) or not values:
             problems.append(f"{path}: matrix.{key}: must be a non-empty list of values")
             continue
-        resolved = [_absolute_path_value(key, value, path.parent) for value in values]
-        if len({yaml.safe_dump(value) for value in resolved}) != len(resolved):
-            problems.append(f"{path}: matrix.{key}: lists a value twice")
+        if any(isinstance(value, dict) and (not value or not all(isinstance(sub, str) for sub in value))
+               for value in values):
+            problems.append(f"{path}: matrix.{key}: a mapping value needs one or more dotted keys")
+            continue
+        resolved = [_resolve_matrix_value(key, value, path.parent) for value in values]
+        labels = [value_label(matrix_label(value)) for value in resolved]
+        repeated = sorted({label for label in labels if labels.count(label) > 1})
+        if repeated:
+            problems.append(f"{path}: matrix.{key}: two values share the name '{repeated[0]}'; give distinct "
+                            "values (or distinct `label`s to mapping values)")
             continue
         matrix[key] = resolved
     return matrix
@@ -208,8 +240,9 @@ def load_sweep(path: Path, overrides: list[str] = ()) -> SweepSpec:
     seen_problems: dict[str, None] = {}
     for base in bases:
         for combination in itertools.product(*matrix.values()):
-            values = dict(zip(matrix, combination))
-            matrix_overrides = [format_override(key, value) for key, value in values.items()]
+            values = {key: matrix_label(value) for key, value in zip(matrix, combination)}
+            matrix_overrides = [override for key, value in zip(matrix, combination)
+                                for override in value_overrides(key, value)]
             label = ", ".join(f"{key}={value_label(value)}" for key, value in values.items())
             if len(bases) > 1:
                 values = {BASE_AXIS: base.stem, **values}

@@ -1,0 +1,214 @@
+"""A sweep's results: one row per (run, rim point), `summary.csv` / `summary.json`, the CI verdict, JUnit XML.
+
+Everything here reads the runs' own `summary.json` files, so it works the same on a finished sweep, on a
+partly finished one and on a sweep folder copied from a cluster.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import xml.etree.ElementTree as ElementTree
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from quatgrasp.errors import InputError
+
+SWEEP_SUMMARY_JSON = "summary.json"
+SWEEP_SUMMARY_CSV = "summary.csv"
+JUNIT_FILE = "junit.xml"
+#: Per-rim-point columns after `run` and the matrix values (`evaluations`: real evaluations logged).
+ROW_FIELDS = ("rim_index", "best_objective", "best_epsilon", "status", "evaluations", "first_success",
+              "wall_time_s", "complete")
+#: Status of a row whose run has no summary yet (never started, or interrupted before its first rim point).
+NOT_RUN = "not_run"
+
+
+@dataclass(frozen=True)
+class RunEntry:
+    """What the results need to know about one run: folder name, matrix values, folder path."""
+
+    name: str
+    matrix_values: dict[str, Any]
+    folder: Path
+
+
+def read_run_summary(folder: Path) -> dict[str, Any] | None:
+    """A run folder's `summary.json`, or None when the run has not written one yet."""
+    path = Path(folder) / "summary.json"
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as error:
+        raise InputError(f"{path}: not valid JSON ({error.msg})") from error
+
+
+def run_rows(run: RunEntry, summary: dict[str, Any] | None) -> list[dict[str, Any]]:
+    """The rows of one run: one per rim point, or a single `not_run` row when it has no summary."""
+    head = {"run": run.name, **run.matrix_values}
+    if summary is None:
+        return [{**head, "rim_index": None, "best_objective": None, "best_epsilon": None, "status": NOT_RUN,
+                 "evaluations": 0, "first_success": None, "wall_time_s": None, "complete": False}]
+    return [{**head, "rim_index": rim["rim_index"], "best_objective": rim["best_objective"],
+             "best_epsilon": rim["best_epsilon"], "status": rim["status"], "evaluations": rim["evaluations"],
+             "first_success": rim["first_success"], "wall_time_s": rim["wall_time_s"],
+             "complete": bool(summary.get("complete"))}
+            for rim in summary["rim_points"]]
+
+
+def collect_rows(runs: Iterable[RunEntry]) -> list[dict[str, Any]]:
+    """Every row of every run, in run order then rim order."""
+    return [row for run in runs for row in run_rows(run, read_run_summary(run.folder))]
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The CI verdict: failed when more than `fail_share` of the rim points have best epsilon below `fail_under`.
+
+    A rim point without any epsilon (run not finished, no evaluation) counts as below.
+    """
+
+    fail_under: float | None
+    fail_share: float
+    below: int
+    total: int
+
+    @property
+    def failed(self) -> bool:
+        """True when a threshold was given and too many rim points fall short of it (or there are none)."""
+        if self.fail_under is None:
+            return False
+        return self.total == 0 or self.below / self.total > self.fail_share
+
+    def message(self) -> str:
+        """One line for the terminal and the report."""
+        if self.fail_under is None:
+            return "no verdict requested (--fail-under not given)"
+        outcome = "FAIL" if self.failed else "PASS"
+        share = self.below / self.total if self.total else 1.0
+        return (f"{outcome}: {self.below} of {self.total} rim points ({share:.0%}) have best epsilon below "
+                f"{self.fail_under:g}; allowed share {self.fail_share:.0%}")
+
+
+def is_below(row: dict[str, Any], fail_under: float) -> bool:
+    """Whether a row's best epsilon is missing or below the threshold."""
+    epsilon = row.get("best_epsilon")
+    return epsilon is None or not math.isfinite(epsilon) or epsilon < fail_under
+
+
+def check_thresholds(fail_under: float | None, fail_share: float) -> None:
+    """InputError for thresholds that cannot mean anything (naming the option)."""
+    if fail_under is not None and not math.isfinite(fail_under):
+        raise InputError(f"--fail-under: must be a finite number, got {fail_under}")
+    if not (math.isfinite(fail_share) and 0.0 <= fail_share < 1.0):
+        raise InputError(f"--fail-share: must be a share in [0, 1), got {fail_share}")
+
+
+def verdict(rows: Sequence[dict[str, Any]], fail_under: float | None, fail_share: float = 0.0) -> Verdict:
+    """Count the rim points below `fail_under` (rows of runs that never started count as one point each)."""
+    check_thresholds(fail_under, fail_share)
+    below = sum(is_below(row, fail_under) for row in rows) if fail_under is not None else 0
+    return Verdict(fail_under=fail_under, fail_share=fail_share, below=below, total=len(rows))
+
+
+def _cell(value: Any) -> Any:
+    """A CSV cell: empty for None, compact JSON for lists and mappings."""
+    if value is None:
+        return ""
+    if isinstance(value, (list, dict)):
+        return json.dumps(value, separators=(",", ":"))
+    return value
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Write a file so a reader never sees half of it."""
+    partial = path.with_name(path.name + ".partial")
+    partial.write_text(text, encoding="utf-8")
+    os.replace(partial, path)
+
+
+def write_summary_files(sweep_dir: Path, sweep: dict[str, Any], axes: Sequence[str], runs: Sequence[RunEntry],
+                        rows: Sequence[dict[str, Any]], result: Verdict) -> tuple[Path, Path]:
+    """Write `summary.csv` (the rows) and `summary.json` (sweep, runs, rows, verdict); return both paths."""
+    sweep_dir = Path(sweep_dir)
+    columns = ["run", *axes, *ROW_FIELDS]
+    csv_path = sweep_dir / SWEEP_SUMMARY_CSV
+    partial = csv_path.with_name(csv_path.name + ".partial")
+    with open(partial, "w", newline="", encoding="utf-8") as stream:
+        writer = csv.DictWriter(stream, fieldnames=columns, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows({key: _cell(row.get(key)) for key in columns} for row in rows)
+    os.replace(partial, csv_path)
+    document = {
+        "kind": "quatgrasp.sweep",
+        **sweep,
+        "axes": list(axes),
+        "runs": [{"run": run.name, **run.matrix_values, "folder": run.folder.name} for run in runs],
+        "rows": list(rows),
+        "verdict": {**asdict(result), "failed": result.failed, "message": result.message()},
+    }
+    json_path = sweep_dir / SWEEP_SUMMARY_JSON
+    _write_atomic(json_path, json.dumps(document, indent=2) + "\n")
+    return csv_path, json_path
+
+
+def _format_number(value: Any) -> str:
+    return "-" if value is None else f"{value:.4g}"
+
+
+def write_junit(path: Path, sweep_name: str, runs: Sequence[RunEntry], rows: Sequence[dict[str, Any]],
+                fail_under: float | None) -> Path:
+    """A JUnit XML file with one test case per run, so CI systems list the runs.
+
+    A run is an error when it did not finish, a failure when one of its rim points has best epsilon below
+    `fail_under` (when given). Matrix values are test-case properties; each rim point is a line of output.
+    """
+    by_run: dict[str, list[dict[str, Any]]] = {run.name: [] for run in runs}
+    for row in rows:
+        by_run.setdefault(row["run"], []).append(row)
+    suite = ElementTree.Element("testsuite", name=f"quatgrasp sweep {sweep_name}")
+    failures = errors = 0
+    total_time = 0.0
+    for run in runs:
+        run_rows_ = by_run[run.name]
+        wall = sum(row["wall_time_s"] or 0.0 for row in run_rows_)
+        total_time += wall
+        case = ElementTree.SubElement(suite, "testcase", classname=f"quatgrasp.sweep.{sweep_name}",
+                                      name=run.name, time=f"{wall:.3f}")
+        properties = ElementTree.SubElement(case, "properties")
+        for key, value in run.matrix_values.items():
+            ElementTree.SubElement(properties, "property", name=key, value=str(value))
+        lines = [f"rim {row['rim_index']}: status {row['status']}, best epsilon {_format_number(row['best_epsilon'])}, "
+                 f"best objective {_format_number(row['best_objective'])}, {row['evaluations']} evaluations, "
+                 f"first success {row['first_success'] if row['first_success'] is not None else '-'}"
+                 for row in run_rows_]
+        if not all(row["complete"] for row in run_rows_):
+            errors += 1
+            error = ElementTree.SubElement(case, "error", type="incomplete",
+                                           message="the run did not finish every rim point's budget")
+            error.text = "\n".join(lines)
+        elif fail_under is not None:
+            below = [row for row in run_rows_ if is_below(row, fail_under)]
+            if below:
+                failures += 1
+                failure = ElementTree.SubElement(
+                    case, "failure", type="fail-under",
+                    message=f"{len(below)} of {len(run_rows_)} rim points have best epsilon below {fail_under:g}")
+                failure.text = "\n".join(lines)
+        ElementTree.SubElement(case, "system-out").text = "\n".join(lines)
+    suite.set("tests", str(len(runs)))
+    suite.set("failures", str(failures))
+    suite.set("errors", str(errors))
+    suite.set("time", f"{total_time:.3f}")
+    root = ElementTree.Element("testsuites", name=f"quatgrasp sweep {sweep_name}", tests=str(len(runs)),
+                               failures=str(failures), errors=str(errors), time=f"{total_time:.3f}")
+    root.append(suite)
+    ElementTree.indent(root)
+    path = Path(path)
+    _write_atomic(path, ElementTree.tostring(root, encoding="unicode", xml_declaration=True) + "\n")
+    return path
