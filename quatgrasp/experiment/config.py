@@ -139,24 +139,24 @@ class Config(_Section):
     rim_points: RimPointsConfig = Field(default_factory=RimPointsConfig)
     gripper: GripperConfig = Field(default_factory=GripperConfig)
     optimizer: OptimizerConfig = Field(default_factory=OptimizerConfig)
-    sim: dict[str, Any] = Field(default_factory=dict)
+    sim: dict[str, Any] = Field(default_factory=dict, validate_default=True)
 
-    @field_validator("sim")
+    @field_validator("sim", mode="after")
     @classmethod
     def _known_sim_settings(cls, sim: dict[str, Any]) -> dict[str, Any]:
-        if not sim:
-            return sim
         from quatgrasp.sim import SimSettings
 
-        known = {field.name for field in dataclasses.fields(SimSettings)}
-        unknown = sorted(set(sim) - known)
+        if "approach" in sim:
+            raise ValueError("approach: set it as gripper.approach")
+        known = [field.name for field in dataclasses.fields(SimSettings) if field.name != "approach"]
+        unknown = sorted(set(sim) - set(known))
         if unknown:
-            raise ValueError(f"unknown key(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
+            raise ValueError(f"unknown key(s) {', '.join(unknown)}; known: {', '.join(known)}")
         try:
-            SimSettings(**sim)
+            settings = SimSettings(**sim)
         except (TypeError, ValueError) as error:
-            raise ValueError(str(error)) from error
-        return sim
+            raise ValueError(str(error).removeprefix("sim.")) from None
+        return {name: getattr(settings, name) for name in known}
 
     def resolved(self) -> dict[str, Any]:
         """The full config with defaults filled in and absolute paths, ready for JSON or YAML."""

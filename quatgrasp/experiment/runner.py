@@ -1,0 +1,236 @@
+"""Run an experiment: a fresh run folder, rim points searched in parallel processes, one writer of the log.
+
+Everything that can fail on bad input (config, mesh, decomposition, gripper, rim points) is checked before
+the run folder is created, so a bad run leaves nothing behind. Workers send their evaluation records back
+through a queue; the parent alone writes `evaluations.mcap`, flushing after each one. `resume_run` salvages
+an interrupted log, replays it and writes salvaged plus new records to a new file, renamed into place.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import queue
+import secrets
+import signal
+import time
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import yaml
+
+from quatgrasp.errors import InputError
+from quatgrasp.experiment.config import Config, load_config
+from quatgrasp.experiment.log import EvaluationLog, read_evaluations
+from quatgrasp.experiment.summary import summarize, write_summary
+from quatgrasp.experiment.tasks import (RimOutcome, RimTask, build_object, build_simulator, rim_points_of,
+                                        run_rim_task)
+
+CONFIG_FILE = "config.yaml"
+LOG_FILE = "evaluations.mcap"
+RESUME_SUFFIX = ".resuming"
+# How long the parent waits on the record queue before checking on its workers (seconds).
+POLL_INTERVAL_S = 0.05
+
+__all__ = ["CONFIG_FILE", "LOG_FILE", "Prepared", "RunInterrupted", "RunProgress", "build_simulator", "new_run_dir", "prepare",
+           "resume_run", "run_experiment"]
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a run, raised after the log is closed; `run_dir` is the folder to resume."""
+
+    def __init__(self, run_dir: Path) -> None:
+        super().__init__(str(run_dir))
+        self.run_dir = run_dir
+
+
+class RunProgress(Protocol):
+    """Receives progress of a run: the budget and done count per rim point, then each new record."""
+
+    def start(self, totals: dict[int, int], done: dict[int, int]) -> None:
+        """Called once before any work, with budget and already logged evaluations per rim point."""
+
+    def update(self, record: dict[str, Any]) -> None:
+        """Called for each new evaluation record, after it is in the log."""
+
+    def close(self) -> None:
+        """Called once at the end (also after errors and Ctrl-C)."""
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """A config checked end to end: its resolved dict and the rim points of its object."""
+
+    resolved: dict[str, Any]
+    rim_points: np.ndarray
+
+
+def prepare(config: Config) -> Prepared:
+    """Load the object (with its decomposition), the gripper and the rim points; InputError if any fails."""
+    resolved = config.resolved()
+    grasp_object = build_object(resolved)
+    build_simulator(resolved, grasp_object)
+    return Prepared(resolved, rim_points_of(resolved, grasp_object))
+
+
+def new_run_dir(out_dir: Path, name: str) -> Path:
+    """Create `out_dir/<name>-<UTC time>-<6 hex>`; never an existing folder, even for runs in one second."""
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise InputError(f"--out {out_dir}: cannot create the folder ({error.strerror})") from error
+    while True:
+        run_dir = out_dir / f"{name}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}-{secrets.token_hex(3)}"
+        try:
+            run_dir.mkdir()
+            return run_dir
+        except FileExistsError:
+            continue
+
+
+def default_jobs() -> int:
+    """One worker per core available to this process."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+_worker_queue: Any = None
+
+
+def _start_worker(records: Any) -> None:
+    """Pool initializer: keep the record queue; leave Ctrl-C to the parent, which closes the log."""
+    global _worker_queue
+    _worker_queue = records
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_in_worker(task: RimTask) -> RimOutcome:
+    """Run one rim task in a worker process, sending each new record to the parent as it is made."""
+    return run_rim_task(task, emit=_worker_queue.put)
+
+
+def _execute(tasks: Sequence[RimTask], log: EvaluationLog, jobs: int, progress: RunProgress | None,
+             written: list[dict[str, Any]]) -> dict[int, RimOutcome]:
+    """Run the tasks (in-process for one job, else a process pool); every new record goes to the log."""
+
+    def accept(record: dict[str, Any]) -> None:
+        log.write(record)
+        written.append(record)
+        if progress is not None:
+            progress.update(record)
+
+    if jobs <= 1 or len(tasks) <= 1:
+        outcomes = {}
+        for task in tasks:
+            outcomes[task.rim_index] = run_rim_task(task, emit=accept)
+        return outcomes
+
+    context = multiprocessing.get_context("spawn")
+    records = context.Queue()
+    with context.Pool(min(jobs, len(tasks)), initializer=_start_worker, initargs=(records,)) as pool:
+        running = {task.rim_index: (task, pool.apply_async(_run_in_worker, (task,))) for task in tasks}
+        outcomes: dict[int, RimOutcome] = {}
+        received: Counter[int] = Counter()
+
+        def all_received() -> bool:
+            return all(received[index] >= len(outcome.records) - len(running[index][0].replay)
+                       for index, outcome in outcomes.items())
+
+        while len(outcomes) < len(running) or not all_received():
+            try:
+                record = records.get(timeout=POLL_INTERVAL_S)
+            except queue.Empty:
+                pass
+            else:
+                accept(record)
+                received[record["rim_index"]] += 1
+            for index, (_task, result) in running.items():
+                if index not in outcomes and result.ready():
+                    outcomes[index] = result.get()
+    return outcomes
+
+
+def _replay_of(records: Sequence[dict[str, Any]], rim_index: int, budget: int) -> tuple[dict[str, Any], ...]:
+    """The logged records of one rim point usable for replay: iterations 1, 2, ... without a gap."""
+    by_iteration = {record["iteration"]: record for record in records if record["rim_index"] == rim_index}
+    replay = []
+    while len(replay) < budget and len(replay) + 1 in by_iteration:
+        replay.append(by_iteration[len(replay) + 1])
+    return tuple(replay)
+
+
+def _run(run_dir: Path, prepared: Prepared, log_path: Path, salvaged: Sequence[dict[str, Any]], jobs: int | None,
+         progress: RunProgress | None) -> None:
+    """Search every rim point, writing salvaged then new records to `log_path` and then summary.json."""
+    resolved, budget = prepared.resolved, prepared.resolved["optimizer"]["budget"]
+    tasks = [RimTask(resolved, index, tuple(float(value) for value in point), _replay_of(salvaged, index, budget))
+             for index, point in enumerate(prepared.rim_points)]
+    kept = [record for task in tasks for record in task.replay]
+    written: list[dict[str, Any]] = []
+    outcomes: dict[int, RimOutcome] = {}
+    complete = False
+    if progress is not None:
+        progress.start({task.rim_index: budget for task in tasks}, {task.rim_index: len(task.replay) for task in tasks})
+    try:
+        with EvaluationLog(log_path, resolved) as log:
+            for record in kept:
+                log.write(record)
+            outcomes = _execute(tasks, log, jobs or default_jobs(), progress, written)
+            complete = all(len(outcome.records) == budget for outcome in outcomes.values())
+            if complete:
+                log.mark_complete()
+    finally:
+        if progress is not None:
+            progress.close()
+        records = kept + written
+        wall_times = [_wall_time(task, outcomes.get(task.rim_index), written) for task in tasks]
+        write_summary(run_dir, summarize(resolved, records, prepared.rim_points.tolist(), complete, wall_times))
+
+
+def _wall_time(task: RimTask, outcome: RimOutcome | None, written: Sequence[dict[str, Any]]) -> float:
+    """A rim point's wall time: its replayed evaluations' times plus this session's task time."""
+    earlier = sum(float(record.get("wall_time_s") or 0.0) for record in task.replay)
+    if outcome is not None:
+        return earlier + outcome.wall_time_s
+    return earlier + sum(float(record.get("wall_time_s") or 0.0) for record in written
+                         if record["rim_index"] == task.rim_index)
+
+
+def run_experiment(config: Config, out_dir: Path, jobs: int | None = None,
+                   progress: RunProgress | None = None) -> Path:
+    """Run `config` in a new folder inside `out_dir` and return that folder (also after Ctrl-C, via raise)."""
+    prepared = prepare(config)
+    run_dir = new_run_dir(out_dir, config.name)
+    (run_dir / CONFIG_FILE).write_text(yaml.safe_dump(prepared.resolved, sort_keys=False), encoding="utf-8")
+    try:
+        _run(run_dir, prepared, run_dir / LOG_FILE, (), jobs, progress)
+    except KeyboardInterrupt:
+        raise RunInterrupted(run_dir) from None
+    return run_dir
+
+
+def resume_run(run_dir: Path, jobs: int | None = None, progress: RunProgress | None = None) -> Path:
+    """Finish an interrupted run in place: replay the salvaged log, continue, rename the new log into place."""
+    run_dir = Path(run_dir)
+    config_path, log_path = run_dir / CONFIG_FILE, run_dir / LOG_FILE
+    if not config_path.is_file():
+        raise InputError(f"--resume {run_dir}: not a run folder (no {CONFIG_FILE})")
+    config = load_config(config_path)
+    salvaged, _complete = read_evaluations(log_path) if log_path.is_file() else ([], False)
+    prepared = prepare(config)
+    partial = log_path.with_name(LOG_FILE + RESUME_SUFFIX)
+    try:
+        _run(run_dir, prepared, partial, salvaged, jobs, progress)
+    except KeyboardInterrupt:
+        raise RunInterrupted(run_dir) from None
+    finally:
+        if partial.is_file():
+            os.replace(partial, log_path)
+    return run_dir

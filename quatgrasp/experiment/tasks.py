@@ -1,0 +1,138 @@
+"""The unit of work of a run: one rim point's whole search, picklable so processes and Dask can run it.
+
+`run_rim_task` builds the object, the gripper and the simulator once, then lets the optimiser ask for
+orientations. Evaluations already in the log (`replay`) are answered from the log instead of being
+simulated again, after checking that the optimiser asks for exactly the logged quaternion: the optimiser is
+deterministic, so a resumed search retraces the interrupted one and then continues where it stopped.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from quatgrasp.errors import InputError
+from quatgrasp.geometry.s3 import to_hyperspherical
+
+
+class ReplayMismatchError(InputError):
+    """The optimiser asked for a different orientation than the log holds: the log is from another setup."""
+
+
+@dataclass(frozen=True)
+class RimTask:
+    """One rim point of a run: the resolved config, which point, and the evaluations to replay."""
+
+    config: dict[str, Any]
+    rim_index: int
+    rim_point: tuple[float, ...]
+    replay: tuple[dict[str, Any], ...] = ()
+
+
+@dataclass
+class RimOutcome:
+    """What a rim task produced: every record in iteration order (replayed ones first) and its wall time."""
+
+    rim_index: int
+    rim_point: tuple[float, ...]
+    records: list[dict[str, Any]] = field(default_factory=list)
+    wall_time_s: float = 0.0
+
+
+def build_object(config: dict[str, Any]):
+    """The GraspObject of a resolved config (mesh repaired, scaled, z-up, convex parts from the cache)."""
+    from quatgrasp.objects import load_object
+
+    spec = config["object"]
+    return load_object(spec["mesh"], scale=spec["scale"], up_axis=spec["up_axis"], mass=spec["mass"],
+                       density=spec["density"], friction=spec["friction"])
+
+
+def build_simulator(config: dict[str, Any], grasp_object=None):
+    """The GraspSimulator of a resolved config: object, gripper preset, approach and sim settings."""
+    from quatgrasp.sim import GraspSimulator, SimSettings, load_gripper
+
+    gripper = load_gripper(config["gripper"]["model"], config["gripper"]["preset"])
+    settings = SimSettings(approach=config["gripper"]["approach"], **config["sim"])
+    return GraspSimulator(grasp_object if grasp_object is not None else build_object(config), gripper, settings)
+
+
+def rim_points_of(config: dict[str, Any], grasp_object) -> np.ndarray:
+    """The run's rim points (n, 3): the explicit list (checked against the surface) or seeded samples."""
+    from quatgrasp.objects import sample_rim_points, validate_rim_points
+
+    spec = config["rim_points"]
+    if spec["points"] is not None:
+        try:
+            return validate_rim_points(grasp_object, spec["points"])
+        except InputError as error:
+            raise InputError(f"rim_points.points: {error}") from None
+    return sample_rim_points(grasp_object, spec["count"], spec["seed"], kinds=tuple(spec["kinds"]))
+
+
+def evaluation_record(rim_index: int, rim_point: Sequence[float], iteration: int, quaternion: np.ndarray,
+                      cell, result: dict[str, Any]) -> dict[str, Any]:
+    """The MCAP message of one evaluation: where, which orientation, its cell, and the grasp result."""
+    return {
+        "rim_index": rim_index,
+        "rim_point": [float(value) for value in rim_point],
+        "iteration": iteration,
+        "quaternion": [float(value) for value in quaternion],
+        "angles": [float(value) for value in to_hyperspherical(np.asarray(quaternion, dtype=float))],
+        "cell": None if cell is None else {"depth": int(cell.depth),
+                                           "lower": [float(value) for value in cell.lower],
+                                           "upper": [float(value) for value in cell.upper]},
+        **result,
+    }
+
+
+def run_rim_task(task: RimTask, emit: Callable[[dict[str, Any]], None] | None = None,
+                 simulator=None) -> RimOutcome:
+    """Search one rim point to the config's budget; `emit` gets each new (not replayed) record at once.
+
+    `simulator` may be passed to reuse one already built for this config (same process).
+    """
+    from quatgrasp.optim import maximize
+
+    started = time.perf_counter()
+    config = task.config
+    simulator = simulator if simulator is not None else build_simulator(config)
+    rim_point = np.asarray(task.rim_point, dtype=float)
+    replay = sorted(task.replay, key=lambda record: record["iteration"])
+    outcome = RimOutcome(task.rim_index, tuple(task.rim_point))
+    pending: dict[str, Any] = {}
+
+    def objective(quaternion: np.ndarray) -> float:
+        index = len(outcome.records)
+        if index < len(replay):
+            logged = replay[index]
+            if logged["quaternion"] != [float(value) for value in quaternion]:
+                raise ReplayMismatchError(
+                    f"resume: rim point {task.rim_index} iteration {index + 1}: the optimiser asks for "
+                    f"{quaternion.tolist()} but the log holds {logged['quaternion']}; the log was written "
+                    f"with another config or quatgrasp version and cannot be resumed")
+            pending["record"] = logged
+            return float(logged["objective"])
+        result = simulator.evaluate(rim_point, quaternion).to_dict()
+        pending["quaternion"], pending["result"] = np.array(quaternion), result
+        return float(result["objective"])
+
+    def on_evaluation(evaluation) -> None:
+        if "record" in pending:
+            outcome.records.append(pending.pop("record"))
+            return
+        record = evaluation_record(task.rim_index, rim_point, evaluation.iteration, pending.pop("quaternion"),
+                                   evaluation.cell, pending.pop("result"))
+        outcome.records.append(record)
+        if emit is not None:
+            emit(record)
+
+    optimizer = config["optimizer"]
+    maximize(objective, method=optimizer["method"], budget=optimizer["budget"], seed=optimizer["seed"],
+             callback=on_evaluation, **optimizer["options"])
+    outcome.wall_time_s = time.perf_counter() - started
+    return outcome
