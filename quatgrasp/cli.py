@@ -40,3 +40,12 @@ def main() -> None:
 
 
 # Commands register themselves below (one module each).
+
+from quatgrasp.experiment.cli import run_command, validate_command  # noqa: E402 - registered after the app exists
+
+app.command("run")(run_command)
+app.command("validate")(validate_command)
+
+from quatgrasp.report.command import report_command  # noqa: E402 - registered after the app exists
+
+app.command("report")(report_command)

@@ -63,9 +63,10 @@ class RunProgress(Protocol):
 
 @dataclass(frozen=True)
 class Prepared:
-    """A config checked end to end: its resolved dict and the rim points of its object."""
+    """A config checked end to end: its resolved dict, its object and the object's rim points."""
 
     resolved: dict[str, Any]
+    grasp_object: Any
     rim_points: np.ndarray
 
 
@@ -74,7 +75,7 @@ def prepare(config: Config) -> Prepared:
     resolved = config.resolved()
     grasp_object = build_object(resolved)
     build_simulator(resolved, grasp_object)
-    return Prepared(resolved, rim_points_of(resolved, grasp_object))
+    return Prepared(resolved, grasp_object, rim_points_of(resolved, grasp_object))
 
 
 def new_run_dir(out_dir: Path, name: str) -> Path:
