@@ -49,3 +49,7 @@ app.command("validate")(validate_command)
 from quatgrasp.report.command import report_command  # noqa: E402 - registered after the app exists
 
 app.command("report")(report_command)
+
+from quatgrasp.bench.cli import bench_command  # noqa: E402 - registered after the app exists
+
+app.command("bench")(bench_command)

@@ -55,11 +55,13 @@ def canonicalize(q: np.ndarray) -> np.ndarray:
     exactly into phi in [0, pi) of the chart.
     """
     q = _as_float(q)
-    sign = np.zeros(q.shape[:-1])
-    for component in (3, 2, 1, 0):
-        sign = np.where(sign == 0.0, np.sign(q[..., component]), sign)
-    sign = np.where(sign == 0.0, 1.0, sign)
-    return q * sign[..., None] + 0.0
+    if q.ndim == 1:  # one quaternion: the optimisers' hot path, where numpy's per-call cost dominates
+        lead = next((component for component in q[::-1].tolist() if component != 0.0), 1.0)
+        return q * (-1.0 if lead < 0.0 else 1.0) + 0.0
+    reversed_components = q[..., ::-1]
+    first_nonzero = np.argmax(reversed_components != 0.0, axis=-1)[..., None]
+    lead = np.take_along_axis(reversed_components, first_nonzero, axis=-1)
+    return q * np.where(lead < 0.0, -1.0, 1.0) + 0.0
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:

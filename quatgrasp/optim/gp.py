@@ -6,18 +6,33 @@ Kernels (unit signal variance; the GP works on standardised values with zero mea
   length^2 = 2 / kappa for small angles. Points are canonicalised before they enter.
 - `chart`: squared exponential on (phi, psi, theta) with the same length sqrt(2 / kappa), as in the paper;
   it ignores that phi wraps, the poles and the antipodes.
-Adding a point costs O(t^2) (one triangular solve and one new Cholesky row), not O(t^3).
+Adding a point costs O(t^2) (one triangular solve, one new Cholesky row and one copy of the factor into
+a contiguous array, so that predictions call LAPACK's triangular solve without further copies), not O(t^3).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import solve_triangular
+from scipy.linalg.lapack import dtrtrs
 
 from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import canonicalize, to_hyperspherical
 
 KERNELS = ("quaternion", "chart")
+
+
+def _solve_lower(L: np.ndarray, b: np.ndarray, transpose: bool = False) -> np.ndarray:
+    """Solve L x = b (or L^T x = b) for lower-triangular, Fortran-ordered L; b (t,) or (t, m).
+
+    Column by column on purpose: OpenBLAS runs multi-column solves on its thread pool, whose wake-up costs
+    milliseconds on a busy machine, while single-vector solves stay on the calling thread (~6 us at t = 200).
+    """
+    if b.ndim == 2:
+        return np.stack([_solve_lower(L, column, transpose) for column in b.T], axis=1)
+    solution, info = dtrtrs(L, b, lower=1, trans=1 if transpose else 0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"triangular solve failed (LAPACK info {info})")
+    return solution
 
 
 class GaussianProcess:
@@ -37,7 +52,7 @@ class GaussianProcess:
         dim = 4 if kernel == "quaternion" else 3
         self._points = np.empty((capacity, dim))
         self._values = np.empty(capacity)
-        self._cholesky = np.zeros((capacity, capacity))
+        self._cholesky = np.zeros((0, 0), order="F")
         self._alpha = np.empty(0)
         self._mean, self._scale = 0.0, 1.0
         self.size = 0
@@ -60,15 +75,17 @@ class GaussianProcess:
         t = self.size
         if t == self._values.size:
             raise RuntimeError("GaussianProcess is full: raise its capacity")
-        L = self._cholesky
+        L = np.zeros((t + 1, t + 1), order="F")
+        L[:t, :t] = self._cholesky
         if t:
             cross = self._covariance(self._points[:t], x)[:, 0]
-            row = solve_triangular(L[:t, :t], cross, lower=True, check_finite=False)
+            row = _solve_lower(self._cholesky, cross)
             pivot = 1.0 + self.jitter - row @ row
             L[t, :t] = row
         else:
             pivot = 1.0 + self.jitter
         L[t, t] = np.sqrt(max(pivot, self.jitter))
+        self._cholesky = L
         self._points[t] = x[0]
         self._values[t] = value
         self.size = t + 1
@@ -77,9 +94,7 @@ class GaussianProcess:
         spread = float(values.std())
         self._scale = spread if spread > 0 else 1.0
         standardised = (values - self._mean) / self._scale
-        Lt = L[: self.size, : self.size]
-        half = solve_triangular(Lt, standardised, lower=True, check_finite=False)
-        self._alpha = solve_triangular(Lt.T, half, lower=False, check_finite=False)
+        self._alpha = _solve_lower(L, _solve_lower(L, standardised), transpose=True)
 
     def predict(self, quaternions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean and standard deviation (in f's units) at chart quaternions (m, 4)."""
@@ -89,6 +104,6 @@ class GaussianProcess:
         t = self.size
         cross = self._covariance(self._points[:t], x)
         mean = cross.T @ self._alpha
-        reduced = solve_triangular(self._cholesky[:t, :t], cross, lower=True, check_finite=False)
+        reduced = _solve_lower(self._cholesky, cross)
         variance = np.maximum(1.0 - np.sum(reduced * reduced, axis=0), 0.0)
         return self._mean + self._scale * mean, self._scale * np.sqrt(variance)

@@ -44,6 +44,8 @@ class Objective:
         self.f = f
         self.budget = budget
         self.rotation = np.asarray(rotation, dtype=float)
+        # rotation * q as a matrix product: column j is rotation * e_j
+        self._left_multiply = quat_multiply(self.rotation, np.eye(4)).T
         self.callback = callback
         self.history: list[Evaluation] = []
         self._seen = np.empty((max(budget, 1), 4))
@@ -61,18 +63,17 @@ class Objective:
 
     def world(self, chart_quaternion: np.ndarray) -> np.ndarray:
         """The canonical rotation that f sees for a quaternion of the (unrotated) chart."""
-        return canonicalize(quat_multiply(self.rotation, chart_quaternion))
+        return canonicalize(self._left_multiply @ chart_quaternion)
 
     def lookup(self, world_quaternion: np.ndarray) -> float | None:
         """The value of an already evaluated rotation (q or -q), or None."""
         if not self.history:
             return None
-        seen = self._seen[: self.count]
-        same = np.minimum(
-            np.linalg.norm(seen - world_quaternion, axis=1), np.linalg.norm(seen + world_quaternion, axis=1)
-        )
-        index = int(np.argmin(same))
-        return self.history[index].value if same[index] < SAME_ROTATION_TOLERANCE else None
+        closeness = self._seen[: self.count] @ world_quaternion
+        index = int(np.argmax(np.abs(closeness)))
+        sign = 1.0 if closeness[index] >= 0 else -1.0
+        distance = np.linalg.norm(self._seen[index] - sign * world_quaternion)
+        return self.history[index].value if distance < SAME_ROTATION_TOLERANCE else None
 
     def __call__(self, chart_quaternion: np.ndarray, cell: Cell | None = None) -> tuple[float, bool]:
         """f at the rotated point: (value, True) for a new real evaluation, (value, False) for a repeat."""

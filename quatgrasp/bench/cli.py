@@ -1,0 +1,101 @@
+"""`quatgrasp bench`: the optimiser benchmark as a command, printing a table and writing CSV + JSON."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import platform
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any, Optional
+
+import typer
+
+from quatgrasp.bench.functions import FUNCTIONS, SMOOTH_FUNCTIONS
+from quatgrasp.bench.runner import QUICK_VARIANTS, VARIANTS, overhead_scaling, run_benchmark, select, summarise
+from quatgrasp.errors import InputError
+
+QUICK_FUNCTIONS = list(SMOOTH_FUNCTIONS)
+
+
+def _names(text: Optional[str]) -> list[str] | None:
+    return [part.strip() for part in text.split(",") if part.strip()] if text else None
+
+
+def _integers(text: str, what: str) -> list[int]:
+    try:
+        values = [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise InputError(f"{what}: expected comma-separated positive integers, got '{text}'") from None
+    if any(value < 1 for value in values):
+        raise InputError(f"{what}: expected positive integers, got '{text}'")
+    return values
+
+
+def print_table(rows: list[dict[str, Any]], budgets: list[int]) -> None:
+    """Median regret per budget, basin rate and overhead at the largest budget, one row per variant."""
+    from rich.console import Console
+    from rich.table import Table
+
+    largest = max(budgets)
+    table = Table(title="median simple regret f* - f+ (basin: share of runs above every other local maximum)")
+    for column in ["function", "variant", *[f"regret@{b}" for b in budgets], f"basin@{largest}",
+                   f"overhead ms/eval@{largest}", "runs"]:
+        table.add_column(column, justify="left" if column in ("function", "variant") else "right")
+    index = {(r["function"], r["variant"], r["budget"]): r for r in rows}
+    keys = sorted({(r["function"], r["variant"]) for r in rows},
+                  key=lambda k: (list(FUNCTIONS).index(k[0]) if k[0] in FUNCTIONS else -1, list(VARIANTS).index(k[1])))
+    for function, variant in keys:
+        last = index[(function, variant, largest)]
+        table.add_row(function, variant, *[f"{index[(function, variant, b)]['median_regret']:.1e}" for b in budgets],
+                      f"{last['basin_rate']:.0%}", f"{1e3 * last['overhead_s_per_eval']:.3f}", str(last["runs"]))
+    Console(width=max(Console().width, 150)).print(table)
+
+
+def bench_command(
+    out: Path = typer.Option(Path("runs/bench"), "--out", help="Folder for summary.csv and bench.json."),
+    quick: bool = typer.Option(False, "--quick", help="A short run: smooth functions, 4 methods, 3 seeds, budgets 50,100."),
+    functions: Optional[str] = typer.Option(None, "--functions", help=f"Comma-separated subset of: {', '.join(FUNCTIONS)}."),
+    methods: Optional[str] = typer.Option(None, "--methods", help="Comma-separated subset of the variants (see --list)."),
+    seeds: int = typer.Option(10, "--seeds", min=1, help="Seeds (= function instances) per function and variant."),
+    budgets: str = typer.Option("50,100,300", "--budgets", help="Budgets to report (one run at the largest)."),
+    scaling: str = typer.Option("300,1000,3000", "--scaling", help="Budgets for BaMSOO's overhead growth ('' = skip)."),
+    jobs: int = typer.Option(1, "--jobs", min=1, help="Worker processes (overhead figures are best with 1)."),
+    list_variants: bool = typer.Option(False, "--list", help="List functions and variants, then exit."),
+) -> None:
+    """Run every optimiser on test functions over SO(3) with known maxima; print and save the table."""
+    if list_variants:
+        for name, text in FUNCTIONS.items():
+            typer.echo(f"function {name}: {text}")
+        for label, (method, options) in VARIANTS.items():
+            typer.echo(f"variant {label}: {method} {options}")
+        return
+    chosen_functions = select(_names(functions) or (QUICK_FUNCTIONS if quick else None), FUNCTIONS, "--functions")
+    chosen_variants = select(_names(methods) or (list(QUICK_VARIANTS) if quick else None), VARIANTS, "--methods")
+    seed_count = min(seeds, 3) if quick else seeds
+    chosen_budgets = _integers("50,100" if quick and budgets == "50,100,300" else budgets, "--budgets")
+    scaling_budgets = [] if quick else (_integers(scaling, "--scaling") if scaling.strip() else [])
+    if not chosen_budgets:
+        raise InputError("--budgets: give at least one budget")
+    started = time.perf_counter()
+    runs = run_benchmark(chosen_functions, chosen_variants, list(range(seed_count)), chosen_budgets, jobs)
+    rows = summarise(runs)
+    growth = overhead_scaling(scaling_budgets)
+    print_table(rows, sorted(chosen_budgets))
+    for row in growth:
+        typer.echo(f"bamsoo overhead at budget {row['budget']}: {1e3 * row['overhead_s_per_eval']:.3f} ms/eval")
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "summary.csv", "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    settings = {"functions": chosen_functions, "variants": {v: VARIANTS[v] for v in chosen_variants},
+                "seeds": seed_count, "budgets": sorted(chosen_budgets), "jobs": jobs,
+                "machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
+                "wall_time_s": time.perf_counter() - started}
+    (out / "bench.json").write_text(json.dumps(
+        {"settings": settings, "summary": rows, "overhead_scaling": growth, "runs": [asdict(r) for r in runs]},
+        indent=1))
+    typer.echo(str(out))

@@ -1,0 +1,140 @@
+"""Run optimiser variants on the test functions and summarise median simple regret and overhead.
+
+One run = (function, instance = seed, variant) at the largest budget; the results at smaller budgets are
+read off its history prefix, which is exactly what a run with that budget does (the budget only stops
+each method, it never steers it). Overhead is wall time outside f, per evaluation, up to each budget.
+"""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from quatgrasp.bench.functions import SMOOTH_FUNCTIONS, make_function
+from quatgrasp.errors import InputError
+from quatgrasp.geometry.s3 import rotation_angle
+from quatgrasp.optim import maximize
+
+# label -> (method, options). Labels spell out every option the questions are about.
+VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "bamsoo/so3/longest/quat": ("bamsoo", {"domain": "so3", "split": "longest", "kernel": "quaternion"}),
+    "bamsoo/so3/octree/quat": ("bamsoo", {"domain": "so3", "split": "octree", "kernel": "quaternion"}),
+    "bamsoo/s3/longest/quat": ("bamsoo", {"domain": "s3", "split": "longest", "kernel": "quaternion"}),
+    "bamsoo/s3/octree/quat": ("bamsoo", {"domain": "s3", "split": "octree", "kernel": "quaternion"}),
+    "bamsoo/so3/longest/chart": ("bamsoo", {"domain": "so3", "split": "longest", "kernel": "chart"}),
+    "bamsoo/s3/octree/chart (paper)": ("bamsoo", {"domain": "s3", "split": "octree", "kernel": "chart"}),
+    "soo/so3/longest": ("soo", {"domain": "so3", "split": "longest"}),
+    "soo/so3/octree": ("soo", {"domain": "so3", "split": "octree"}),
+    "soo/s3/octree": ("soo", {"domain": "s3", "split": "octree"}),
+    "direct/so3": ("direct", {"domain": "so3"}),
+    "random": ("random", {}),
+}
+QUICK_VARIANTS = ("bamsoo/so3/longest/quat", "soo/so3/longest", "direct/so3", "random")
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """One run: regret, basin hit and overhead at each budget, plus the run's identity."""
+
+    function: str
+    variant: str
+    seed: int
+    budgets: tuple[int, ...]
+    regret: tuple[float, ...]
+    basin_found: tuple[bool, ...]
+    overhead_s: tuple[float, ...]
+    best_angle_error: float
+    evaluations: int
+
+
+def select(names: list[str] | None, known: dict[str, Any] | tuple[str, ...], what: str) -> list[str]:
+    """Validate a user's list of names against `known` (None or empty means all)."""
+    if not names:
+        return list(known)
+    unknown = [name for name in names if name not in known]
+    if unknown:
+        raise InputError(f"{what}: unknown name '{unknown[0]}' (expected one of {', '.join(known)})")
+    return names
+
+
+def run_one(function_name: str, variant: str, seed: int, budgets: tuple[int, ...]) -> RunResult:
+    """One optimiser run on instance `seed` of the function, with optimiser seed `seed`."""
+    function = make_function(function_name, seed)
+    method, options = VARIANTS[variant]
+    f_time = [0.0]
+    marks: list[tuple[float, float]] = []  # (wall clock at each evaluation's callback, f time so far)
+
+    def timed(q: np.ndarray) -> float:
+        start = time.perf_counter()
+        value = function(q)
+        f_time[0] += time.perf_counter() - start
+        return value
+
+    start = time.perf_counter()
+    result = maximize(timed, method, max(budgets), seed,
+                      callback=lambda _: marks.append((time.perf_counter(), f_time[0])), **options)
+    values = np.maximum.accumulate([e.value for e in result.history])
+    regrets, basins, overheads = [], [], []
+    for budget in budgets:
+        last = min(budget, len(values)) - 1
+        regrets.append(max(function.maximum - float(values[last]), 0.0))
+        basins.append(bool(values[last] > function.basin_threshold))
+        wall, in_f = marks[last]
+        overheads.append((wall - start - in_f) / (last + 1))
+    return RunResult(function_name, variant, seed, budgets, tuple(regrets), tuple(basins), tuple(overheads),
+                     float(rotation_angle(result.best_quaternion, function.maximizer)), len(result.history))
+
+
+def _run_task(task: tuple[str, str, int, tuple[int, ...]]) -> RunResult:
+    return run_one(*task)
+
+
+def run_benchmark(
+    functions: list[str], variants: list[str], seeds: list[int], budgets: list[int], jobs: int = 1
+) -> list[RunResult]:
+    """Every (function, variant, seed) at the largest budget; `jobs` > 1 spreads runs over processes."""
+    tasks = [(f, v, s, tuple(sorted(budgets))) for f in functions for v in variants for s in seeds]
+    if jobs <= 1:
+        return [_run_task(task) for task in tasks]
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        return list(pool.map(_run_task, tasks, chunksize=1))
+
+
+def summarise(runs: list[RunResult]) -> list[dict[str, Any]]:
+    """Rows (function, variant, budget): median / quartile regret, basin rate, median overhead."""
+    groups: dict[tuple[str, str, int], list[tuple[float, bool, float]]] = {}
+    for run in runs:
+        for budget, regret, basin, overhead in zip(run.budgets, run.regret, run.basin_found, run.overhead_s):
+            groups.setdefault((run.function, run.variant, budget), []).append((regret, basin, overhead))
+    for run in runs:  # the smooth functions together: the issue's claims are about them
+        if run.function in SMOOTH_FUNCTIONS:
+            for budget, regret, basin, overhead in zip(run.budgets, run.regret, run.basin_found, run.overhead_s):
+                groups.setdefault(("smooth", run.variant, budget), []).append((regret, basin, overhead))
+    rows = []
+    for (function, variant, budget), entries in groups.items():
+        regrets = np.array([e[0] for e in entries])
+        rows.append({
+            "function": function,
+            "variant": variant,
+            "budget": budget,
+            "runs": len(entries),
+            "median_regret": float(np.median(regrets)),
+            "q25_regret": float(np.quantile(regrets, 0.25)),
+            "q75_regret": float(np.quantile(regrets, 0.75)),
+            "basin_rate": float(np.mean([e[1] for e in entries])),
+            "overhead_s_per_eval": float(np.median([e[2] for e in entries])),
+        })
+    return rows
+
+
+def overhead_scaling(budgets: list[int], function_name: str = "bumps3") -> list[dict[str, Any]]:
+    """BaMSOO (defaults) optimiser time outside f per evaluation at each budget, seed 0."""
+    rows = []
+    for budget in budgets:
+        run = run_one(function_name, "bamsoo/so3/longest/quat", 0, (budget,))
+        rows.append({"budget": budget, "overhead_s_per_eval": run.overhead_s[0], "regret": run.regret[0]})
+    return rows
