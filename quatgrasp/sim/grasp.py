@@ -1,0 +1,486 @@
+"""One grasp, simulated and scored: `GraspSimulator.evaluate(rim_point, q) -> GraspResult`.
+
+The episode follows DESIGN.md 5 (after RobWork's GraspTaskSimulator): place the open hand with its TCP at
+the rim point and flange orientation q (object frame, w-first), check the approach for collisions, close
+the preset on one command, settle, collect the hand-object contacts, score their wrench space, lift
+0.10 m and classify. The hand is a free body, gravity-compensated and welded to a mocap target, so it
+collides with the table and friction can carry the object.
+
+Objective (what the optimisers maximise; finite for every orientation, bands ordered by status):
+
+    success, contacts local to the rim point   3 + g(eps)
+    success, not local (e.g. wraps the bowl)   2 + g(eps)
+    object_slipped                             1 + g(eps)
+    object_dropped                             0 + g(eps)
+    object_missed                             -1 - tanh(d / 5 cm)      d: closest hand-object distance
+    collision_initially                       -2 - tanh(p / 5 mm)      p: deepest initial penetration
+    simulation_failure                        -3
+
+with g(eps) = (1 + tanh(eps / 0.1)) / 2 in (0, 1): eps is the signed GWS epsilon of the contacts after
+closing (negative = distance to force closure), so every band has a slope.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import asdict, dataclass, field, fields
+
+import mujoco
+import numpy as np
+
+from quatgrasp.errors import InputError
+from quatgrasp.quality import epsilon as gws_epsilon
+from quatgrasp.quality import merge_contacts
+from quatgrasp.quality import volume as gws_volume
+from quatgrasp.sim.gripper import Gripper
+from quatgrasp.sim.scene import SceneIndex, build_scene
+
+STATUSES = ("success", "collision_initially", "object_missed", "object_slipped", "object_dropped",
+            "simulation_failure")
+STAGES = ("initial", "closed", "lifted")
+
+_FAILURE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                     mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_CONTACTFULL,
+                     mujoco.mjtWarning.mjWARN_CNSTRFULL)
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """Physics and protocol of one grasp episode (SI units: metres, seconds, radians)."""
+
+    timestep: float = 0.002  # 4 ms doubles penetration past a 3 mm wall (DESIGN.md 5)
+    approach: float = 0.0  # retreat along the palm normal checked for collisions; 0 = the paper's fixed pose
+    approach_step: float = 0.005  # spacing of the collision checks along the approach
+    collision_tolerance: float = 1e-4  # initial penetration tolerated (m)
+    close_time: float = 0.8  # limit for closing and settling (s)
+    min_close_time: float = 0.06  # before the rest test may end the close
+    rest_velocity: float = 0.1  # finger joints below this (rad/s or m/s) ...
+    object_rest_speed: float = 0.02  # ... and the object below this (m/s): the close has settled
+    lift_height: float = 0.10  # RobWork's lift
+    lift_time: float = 0.3  # smooth ramp of the lift (s)
+    hold_time: float = 0.1  # held at the top before the slip test (s)
+    slip_threshold: float = 0.01  # object motion relative to the hand during lift that still counts as held
+    rim_radius: float | None = 0.03  # a success is local when every contact lies this close to the rim point
+    cone_edges: int = 8
+    contact_merge_tol: float = 0.002  # near-duplicate contacts merged before the hull (m)
+    impratio: float = 10.0
+    weld_timeconst: float = 0.01  # stiffness of the hand-to-target weld (s)
+    far_distance: float = 1.0  # object further than this from its start: simulation_failure
+    check_every: int = 10  # steps between rest / sanity checks
+
+    def __post_init__(self) -> None:
+        positive = ("timestep", "approach_step", "close_time", "lift_time", "slip_threshold", "impratio",
+                    "weld_timeconst", "far_distance")
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+                raise InputError(f"sim.{name}: must be a finite number > 0, got {value!r}")
+        for name in ("approach", "collision_tolerance", "min_close_time", "rest_velocity", "object_rest_speed",
+                     "lift_height",
+                     "hold_time", "contact_merge_tol"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
+                raise InputError(f"sim.{name}: must be a finite number >= 0, got {value!r}")
+        if self.rim_radius is not None and not (np.isfinite(self.rim_radius) and self.rim_radius > 0):
+            raise InputError(f"sim.rim_radius: must be > 0 or null, got {self.rim_radius!r}")
+        if not (isinstance(self.cone_edges, int) and self.cone_edges >= 3):
+            raise InputError(f"sim.cone_edges: must be an integer >= 3, got {self.cone_edges!r}")
+        if not (isinstance(self.check_every, int) and self.check_every >= 1):
+            raise InputError(f"sim.check_every: must be an integer >= 1, got {self.check_every!r}")
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A hand-object contact in the object frame: point, unit normal into the object, friction mu."""
+
+    point: np.ndarray
+    normal: np.ndarray
+    mu: float
+
+
+@dataclass
+class GraspResult:
+    """Outcome of one simulated grasp. Poses are in the object frame; `object_pos/quat` after closing."""
+
+    status: str
+    objective: float
+    epsilon: float
+    volume: float
+    contacts: list[Contact]
+    center: np.ndarray
+    torque_scale: float
+    cone_edges: int
+    flange_pos: np.ndarray
+    flange_quat: np.ndarray
+    tcp: np.ndarray
+    finger_joints: dict[str, float]
+    object_pos: np.ndarray
+    object_quat: np.ndarray
+    steps: int
+    wall_time_s: float
+    penetration: float = 0.0  # deepest initial hand-object/table penetration (m)
+    miss_distance: float = 0.0  # closest hand-object distance after closing on air (m)
+    slip: float = 0.0  # object motion relative to the hand during the lift (m)
+    rim_distance: float = float("nan")  # farthest contact from the rim point (m)
+    rim_local: bool = False
+    close_steps: int = 0  # steps spent closing and settling
+    message: str = ""
+    timings: dict[str, float] = field(default_factory=dict)  # precheck_s, step_s, hull_s
+
+    def to_dict(self) -> dict:
+        """JSON-ready: arrays to lists, contacts to dicts, non-finite floats to None."""
+        def plain(value):
+            if isinstance(value, np.ndarray):
+                return [plain(v) for v in value.tolist()]
+            if isinstance(value, (float, np.floating)):
+                return float(value) if np.isfinite(value) else None
+            if isinstance(value, (np.integer,)):
+                return int(value)
+            if isinstance(value, dict):
+                return {k: plain(v) for k, v in value.items()}
+            if isinstance(value, list):
+                return [plain(v) for v in value]
+            return value
+
+        out = {f.name: plain(getattr(self, f.name)) for f in fields(self) if f.name != "contacts"}
+        out["contacts"] = [plain(asdict(c)) for c in self.contacts]
+        return out
+
+
+def _band(epsilon_value: float) -> float:
+    """Map a signed epsilon into (0, 1), monotone, so each holding status keeps a slope."""
+    return 0.5 * (1.0 + np.tanh(epsilon_value / 0.1))
+
+
+def objective_for(status: str, epsilon_value: float, rim_local: bool, penetration: float,
+                  miss_distance: float) -> float:
+    """The objective formula of the module docstring."""
+    if status == "success":
+        return (3.0 if rim_local else 2.0) + _band(epsilon_value)
+    if status == "object_slipped":
+        return 1.0 + _band(epsilon_value)
+    if status == "object_dropped":
+        return _band(epsilon_value)
+    if status == "object_missed":
+        return -1.0 - float(np.tanh(miss_distance / 0.05))
+    if status == "collision_initially":
+        return -2.0 - float(np.tanh(penetration / 0.005))
+    return -3.0
+
+
+def _quat_to_mat(q: np.ndarray) -> np.ndarray:
+    mat = np.empty(9)
+    mujoco.mju_quat2Mat(mat, q)
+    return mat.reshape(3, 3)
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty(4)
+    mujoco.mju_mulQuat(out, a, b)
+    return out
+
+
+class _Unstable(Exception):
+    """The simulation went unstable (NaN, MuJoCo warning, object flung away)."""
+
+
+class GraspSimulator:
+    """A compiled (object, gripper) scene that evaluates many grasp orientations without recompiling.
+
+    `model` is the compiled MjModel (hand visual geoms group 2, hand collision geoms group 3, object
+    group 1, table group 0). Every evaluation starts from the same reset state, so a result depends only
+    on (rim_point, q): bit for bit, whatever was evaluated before.
+    """
+
+    def __init__(self, obj, gripper: Gripper, settings: SimSettings = SimSettings()) -> None:
+        self.obj = obj
+        self.gripper = gripper
+        self.settings = settings
+        self.model, self.index = build_scene(obj, gripper, settings.timestep, settings.impratio,
+                                             settings.weld_timeconst)
+        self.data = mujoco.MjData(self.model)
+        idx = self.index
+        self._open = np.array([gripper.open_ctrl[n] for n in idx.actuator_names])
+        self._close = np.array([gripper.close_ctrl[n] for n in idx.actuator_names])
+        self._actuated_qpos = self.model.jnt_qposadr[self.model.actuator_trnid[idx.actuator_ids, 0]]
+        self._center = np.asarray(obj.center_of_mass, dtype=float)
+        self._torque_scale = 1.0 / float(obj.r_max)
+        self._object_rest = self._settle_object()
+
+    # ----------------------------------------------------------------- set-up
+    def _park_hand(self, data: mujoco.MjData) -> None:
+        """Put the hand (and its target) far above the scene, out of every contact."""
+        idx = self.index
+        park = np.array([0.0, 0.0, float(self.obj.table_z) + 50.0])
+        data.qpos[idx.hand_qpos:idx.hand_qpos + 3] = park
+        data.qpos[idx.hand_qpos + 3:idx.hand_qpos + 7] = (1.0, 0.0, 0.0, 0.0)
+        data.mocap_pos[idx.target_mocap] = park
+        data.mocap_quat[idx.target_mocap] = (1.0, 0.0, 0.0, 0.0)
+
+    def _settle_object(self) -> np.ndarray:
+        """Let the object come to rest on the table once (0.5 s) and keep that pose as every episode's start."""
+        model, data, idx = self.model, self.data, self.index
+        mujoco.mj_resetData(model, data)
+        self._park_hand(data)
+        data.ctrl[idx.actuator_ids] = self._open
+        mujoco.mj_step(model, data, nstep=max(1, int(round(0.5 / model.opt.timestep))))
+        rest = data.qpos[idx.object_qpos:idx.object_qpos + 7].copy()
+        if not np.all(np.isfinite(rest)):
+            raise InputError(f"object '{self.obj.name}': unstable on the table (check its mass and inertia)")
+        return rest
+
+    # ------------------------------------------------------------- public API
+    def evaluate(self, rim_point, q) -> GraspResult:
+        """Simulate the grasp with TCP at `rim_point` and flange orientation `q` (object frame, w-first)."""
+        result, _ = self._episode(rim_point, q, capture=None)
+        return result
+
+    def final_state(self, rim_point, q, stage: str = "closed") -> mujoco.MjData:
+        """A copy of MjData at `stage` ("initial", "closed", "lifted") of the same deterministic episode.
+
+        If the episode ends before that stage (collision, miss) the copy is of the state where it ended.
+        """
+        if stage not in STAGES:
+            raise InputError(f"stage: expected one of {', '.join(STAGES)}, got {stage!r}")
+        _, captured = self._episode(rim_point, q, capture=stage)
+        return captured
+
+    # -------------------------------------------------------------- episode
+    def _pose(self, rim_point, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Validated rim point and unit q, and the flange position in the object frame."""
+        rim = np.asarray(rim_point, dtype=float)
+        quat = np.asarray(q, dtype=float)
+        if rim.shape != (3,) or not np.all(np.isfinite(rim)):
+            raise InputError(f"rim_point: expected 3 finite numbers, got {rim_point!r}")
+        if quat.shape != (4,) or not np.all(np.isfinite(quat)) or np.linalg.norm(quat) < 1e-12:
+            raise InputError(f"q: expected 4 finite numbers (w, x, y, z), not all zero, got {q!r}")
+        quat = quat / np.linalg.norm(quat)
+        flange = rim - _quat_to_mat(quat) @ self.gripper.tcp_local
+        return rim, quat, flange
+
+    def _to_world(self, pos: np.ndarray, quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Object frame -> world, through the object's settled rest pose."""
+        rest_pos, rest_quat = self._object_rest[:3], self._object_rest[3:]
+        return rest_pos + _quat_to_mat(rest_quat) @ pos, _quat_mul(rest_quat, quat)
+
+    def _place_hand(self, pos: np.ndarray, quat: np.ndarray) -> None:
+        idx, data = self.index, self.data
+        data.qpos[idx.hand_qpos:idx.hand_qpos + 3] = pos
+        data.qpos[idx.hand_qpos + 3:idx.hand_qpos + 7] = quat
+        data.mocap_pos[idx.target_mocap] = pos
+        data.mocap_quat[idx.target_mocap] = quat
+
+    def _hand_contacts(self, other: np.ndarray) -> np.ndarray:
+        """Indices of active contacts between a hand collision geom and a geom flagged in `other`."""
+        contact = self.data.contact
+        if self.data.ncon == 0:
+            return np.zeros(0, dtype=int)
+        g1, g2 = contact.geom1, contact.geom2
+        hand = self.index.is_hand_geom
+        pair = (hand[g1] & other[g2]) | (hand[g2] & other[g1])
+        return np.flatnonzero(pair & (contact.exclude == 0))
+
+    def _penetration(self) -> float:
+        """Deepest penetration of the hand into the object or the table at the current pose (0 if none)."""
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_collision(self.model, self.data)
+        hits = self._hand_contacts(self.index.is_object_geom | self.index.is_table_geom)
+        if hits.size == 0:
+            return 0.0
+        return float(max(0.0, -self.data.contact.dist[hits].min()))
+
+    def _miss_distance(self) -> float:
+        """Closest distance between any hand collision geom and the object (capped at 0.2 m)."""
+        cap = 0.2
+        best = cap
+        for hand_geom in self.index.hand_collision_geoms:
+            for object_geom in self.index.object_geoms:
+                best = min(best, mujoco.mj_geomDistance(self.model, self.data, int(hand_geom), int(object_geom),
+                                                        cap, None))
+        return max(0.0, float(best))
+
+    def _object_contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Hand-object contacts in the object frame: points, normals into the object, mu."""
+        data, idx = self.data, self.index
+        hits = self._hand_contacts(idx.is_object_geom)
+        if hits.size == 0:
+            return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+        contact = data.contact
+        normals = contact.frame[hits, :3].copy()
+        # frame[:3] points geom1 -> geom2: into the object when it is geom2, out of it when it is geom1
+        normals[idx.is_object_geom[contact.geom1[hits]]] *= -1.0
+        obj_pos = data.xpos[idx.object_body]
+        obj_rot = data.xmat[idx.object_body].reshape(3, 3)
+        points = (contact.pos[hits] - obj_pos) @ obj_rot
+        return points, normals @ obj_rot, contact.friction[hits, 0].copy()
+
+    def _check(self, start: np.ndarray) -> None:
+        """Raise _Unstable on NaN state, a MuJoCo failure warning or an object flung far away."""
+        data, idx = self.data, self.index
+        if any(data.warning[w].number for w in _FAILURE_WARNINGS):
+            raise _Unstable("MuJoCo reported an unstable state (bad qpos/qvel/qacc or full buffers)")
+        if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+            raise _Unstable("NaN in the state")
+        if np.linalg.norm(data.qpos[idx.object_qpos:idx.object_qpos + 3] - start) > self.settings.far_distance:
+            raise _Unstable("object flung away")
+
+    def _step(self, n: int, timing: dict[str, float]) -> None:
+        tic = time.perf_counter()
+        mujoco.mj_step(self.model, self.data, nstep=n)
+        timing["step_s"] += time.perf_counter() - tic
+
+    def _episode(self, rim_point, q, capture: str | None) -> tuple[GraspResult, mujoco.MjData | None]:
+        tic = time.perf_counter()
+        settings, model, data, idx = self.settings, self.model, self.data, self.index
+        rim, quat, flange = self._pose(rim_point, q)
+        timing = {"precheck_s": 0.0, "step_s": 0.0, "hull_s": 0.0}
+        state: dict = {"penetration": 0.0, "miss_distance": 0.0, "slip": 0.0, "epsilon": 0.0, "volume": 0.0,
+                       "rim_distance": float("nan"), "rim_local": False, "message": "",
+                       "contacts": (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))}
+        captured: list[mujoco.MjData] = []
+
+        def snapshot(stage: str) -> None:
+            if capture == stage:
+                captured.append(copy.copy(data))
+
+        mujoco.mj_resetData(model, data)
+        data.qpos[idx.object_qpos:idx.object_qpos + 7] = self._object_rest
+        data.qpos[self._actuated_qpos] = self._open
+        for follower, leader, poly in idx.coupled_joints:
+            lead = data.qpos[leader] - model.qpos0[leader]
+            data.qpos[follower] = model.qpos0[follower] + np.polyval(poly[::-1], lead)
+        data.ctrl[idx.actuator_ids] = self._open
+        pos_w, quat_w = self._to_world(flange, quat)
+        normal_w = _quat_to_mat(quat_w) @ self.gripper.palm_normal
+        start = self._object_rest[:3]
+        status = None
+
+        tic_pre = time.perf_counter()
+        if settings.approach > 0:
+            count = int(np.ceil(settings.approach / settings.approach_step))
+            for back in np.linspace(settings.approach, 0.0, count, endpoint=False):
+                self._place_hand(pos_w - back * normal_w, quat_w)
+                state["penetration"] = max(state["penetration"], self._penetration())
+                if state["penetration"] > settings.collision_tolerance:
+                    break
+        self._place_hand(pos_w, quat_w)
+        if state["penetration"] <= settings.collision_tolerance:
+            state["penetration"] = max(state["penetration"], self._penetration())
+        timing["precheck_s"] = time.perf_counter() - tic_pre
+        snapshot("initial")
+        if state["penetration"] > settings.collision_tolerance:
+            status = "collision_initially"
+
+        try:
+            if status is None:
+                status = self._close_and_lift(start, rim, state, timing, snapshot)
+        except _Unstable as err:
+            status, state["message"] = "simulation_failure", str(err)
+        except mujoco.FatalError as err:
+            status, state["message"] = "simulation_failure", f"MuJoCo error: {err}"
+        if capture is not None and not captured:
+            captured.append(copy.copy(data))
+
+        points, normals, mu = state["contacts"]
+        objective = objective_for(status, state["epsilon"], state["rim_local"], state["penetration"],
+                                  state["miss_distance"])
+        finger = data.qpos[idx.finger_qpos]
+        obj_pose = state.get("object_pose", self._object_rest)
+        result = GraspResult(
+            status=status,
+            objective=float(objective),
+            epsilon=float(state["epsilon"]),
+            volume=float(state["volume"]),
+            contacts=[Contact(point=p, normal=n, mu=float(m)) for p, n, m in zip(points, normals, mu)],
+            center=self._center.copy(),
+            torque_scale=self._torque_scale,
+            cone_edges=settings.cone_edges,
+            flange_pos=flange,
+            flange_quat=quat,
+            tcp=rim,
+            finger_joints={name: float(v) for name, v in zip(idx.finger_joint_names, state.get("fingers", finger))},
+            object_pos=np.asarray(obj_pose[:3], dtype=float).copy(),
+            object_quat=np.asarray(obj_pose[3:], dtype=float).copy(),
+            steps=int(round(data.time / model.opt.timestep)),
+            wall_time_s=time.perf_counter() - tic,
+            penetration=state["penetration"],
+            miss_distance=state["miss_distance"],
+            slip=state["slip"],
+            rim_distance=state["rim_distance"],
+            rim_local=state["rim_local"],
+            close_steps=state.get("close_steps", 0),
+            message=state["message"],
+            timings=timing,
+        )
+        return result, (captured[0] if captured else None)
+
+    def _close_and_lift(self, start: np.ndarray, rim: np.ndarray, state: dict, timing: dict[str, float],
+                        snapshot) -> str:
+        """Close on one command, settle, score, lift and classify; fills `state`."""
+        settings, model, data, idx = self.settings, self.model, self.data, self.index
+        data.ctrl[idx.actuator_ids] = self._close
+        chunk = settings.check_every
+        close_steps = int(np.ceil(settings.close_time / model.opt.timestep))
+        min_steps = int(np.ceil(settings.min_close_time / model.opt.timestep))
+        done = 0
+        while done < close_steps:
+            self._step(chunk, timing)
+            done += chunk
+            self._check(start)
+            if done >= min_steps:
+                finger_speed = np.abs(data.qvel[idx.finger_dofs]).max(initial=0.0)
+                object_speed = np.linalg.norm(data.qvel[idx.object_dof:idx.object_dof + 3])
+                # an object knocked away (no hand contact) need not come to rest before the miss is clear
+                settled = object_speed < settings.object_rest_speed or self._hand_contacts(idx.is_object_geom).size == 0
+                if finger_speed < settings.rest_velocity and settled:
+                    break
+        state["close_steps"] = done
+        snapshot("closed")
+        state["fingers"] = data.qpos[idx.finger_qpos].copy()
+        state["object_pose"] = data.qpos[idx.object_qpos:idx.object_qpos + 7].copy()
+
+        points, normals, mu = self._object_contacts()
+        if len(points) == 0:
+            state["miss_distance"] = self._miss_distance()
+            return "object_missed"
+        tic = time.perf_counter()
+        points, normals, mu = merge_contacts(points, normals, mu, settings.contact_merge_tol)
+        state["contacts"] = (points, normals, mu)
+        state["epsilon"] = gws_epsilon(points, normals, mu, self._center, self._torque_scale, settings.cone_edges)
+        state["volume"] = gws_volume(points, normals, mu, self._center, self._torque_scale, settings.cone_edges)
+        timing["hull_s"] = time.perf_counter() - tic
+        # rim locality in the object's rest frame: where on the object the fingers closed
+        state["rim_distance"] = float(np.linalg.norm(points - rim, axis=1).max())
+        state["rim_local"] = settings.rim_radius is None or state["rim_distance"] <= settings.rim_radius
+
+        relative_before = self._object_in_hand()
+        lift_start = data.mocap_pos[idx.target_mocap].copy()
+        lift_steps = max(1, int(np.ceil(settings.lift_time / model.opt.timestep)))
+        lift_chunk = max(1, min(chunk, 5))
+        done = 0
+        while done < lift_steps:
+            done = min(lift_steps, done + lift_chunk)
+            s = done / lift_steps
+            data.mocap_pos[idx.target_mocap] = lift_start + (0.0, 0.0, settings.lift_height * s * s * (3 - 2 * s))
+            self._step(lift_chunk, timing)
+            self._check(start)
+            if self._hand_contacts(idx.is_object_geom).size == 0:
+                snapshot("lifted")
+                return "object_dropped"
+        hold_steps = int(np.ceil(settings.hold_time / model.opt.timestep))
+        if hold_steps:
+            self._step(hold_steps, timing)
+            self._check(start)
+        snapshot("lifted")
+        mujoco.mj_forward(model, data)  # contacts of the final state
+        if self._hand_contacts(idx.is_object_geom).size == 0:
+            return "object_dropped"
+        state["slip"] = float(np.linalg.norm(self._object_in_hand() - relative_before))
+        return "success" if state["slip"] <= settings.slip_threshold else "object_slipped"
+
+    def _object_in_hand(self) -> np.ndarray:
+        """The object's centre of mass in the hand (flange) frame."""
+        data, idx = self.data, self.index
+        offset = data.xipos[idx.object_body] - data.xpos[idx.hand_body]
+        return offset @ data.xmat[idx.hand_body].reshape(3, 3)
