@@ -29,8 +29,8 @@ class Executor(Protocol):
         """Yield `(index into tasks, fn(tasks[index]))` as each task finishes."""
         ...
 
-    def close(self) -> None:
-        """Release the workers (or the connection to the cluster)."""
+    def close(self, interrupted: bool = False) -> None:
+        """Release the workers (or the connection to the cluster); `interrupted` stops running tasks too."""
         ...
 
 
@@ -46,15 +46,17 @@ class LocalExecutor:
     to a fresh pool, each at most `MAX_WORKER_LOSSES` times, so a dead worker costs only the work in flight.
     """
 
-    def __init__(self, jobs: int | None = None) -> None:
+    def __init__(self, jobs: int | None = None, initializer: Callable[[], None] | None = None) -> None:
         self.workers = max(1, jobs if jobs is not None else default_jobs())
         self._context = multiprocessing.get_context("spawn")
+        self._initializer = initializer
         self._pool: ProcessPoolExecutor | None = None
 
     def _fresh_pool(self) -> ProcessPoolExecutor:
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
-        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=self._context)
+        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=self._context,
+                                         initializer=self._initializer)
         return self._pool
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Sequence[Any]) -> Iterator[tuple[int, Any]]:
@@ -83,17 +85,22 @@ class LocalExecutor:
                         raise RuntimeError(f"task {index} lost its worker {losses[index]} times; giving up")
                 self._fresh_pool()
 
-    def close(self) -> None:
-        """Stop the worker processes; tasks not yet started are cancelled."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+    def close(self, interrupted: bool = False) -> None:
+        """Stop the worker processes; queued tasks are cancelled, running ones finish unless `interrupted`."""
+        if self._pool is None:
+            return
+        if interrupted:
+            # The pool has no public way to stop running tasks; its worker processes are terminated directly.
+            for process in list(getattr(self._pool, "_processes", {}).values()):
+                process.terminate()
+        self._pool.shutdown(wait=True, cancel_futures=True)
+        self._pool = None
 
     def __enter__(self) -> LocalExecutor:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, kind: type[BaseException] | None, *exc: object) -> None:
+        self.close(interrupted=kind is not None)
 
 
 class DaskExecutor:
@@ -135,21 +142,27 @@ class DaskExecutor:
         finally:
             self._client.cancel([future for future in futures if not future.done()])
 
-    def close(self) -> None:
-        """Disconnect from the scheduler (the cluster keeps running)."""
+    def close(self, interrupted: bool = False) -> None:
+        """Disconnect from the scheduler (the cluster keeps running; this sweep's tasks are cancelled)."""
         self._client.close()
 
     def __enter__(self) -> DaskExecutor:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, kind: type[BaseException] | None, *exc: object) -> None:
+        self.close(interrupted=kind is not None)
 
 
-def make_executor(jobs: int | None = None, scheduler: str | None = None) -> LocalExecutor | DaskExecutor:
-    """The Dask executor when a scheduler address is given, otherwise local processes (`jobs`, default cores)."""
+def make_executor(jobs: int | None = None, scheduler: str | None = None,
+                  initializer: Callable[[], None] | None = None) -> LocalExecutor | DaskExecutor:
+    """The Dask executor when a scheduler address is given, otherwise local processes (`jobs`, default cores).
+
+    `initializer` runs once in each local worker process (Dask workers are started by the user).
+    """
     if jobs is not None and jobs < 1:
         raise InputError(f"--jobs: must be at least 1, got {jobs}")
     if scheduler:
+        if jobs is not None:
+            raise InputError("--jobs: not used with --scheduler (the cluster's workers decide); give one of them")
         return DaskExecutor(scheduler)
-    return LocalExecutor(jobs)
+    return LocalExecutor(jobs, initializer)

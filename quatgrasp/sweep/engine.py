@@ -1,0 +1,253 @@
+"""Run a sweep: every (run, rim point) is one task on an executor; the parent writes every run folder.
+
+Each run is a normal run folder (`config.yaml`, `evaluations.mcap`, `summary.json`), so `quatgrasp report`
+and `quatgrasp run --resume` work on it. A run whose summary says `complete` is skipped; an interrupted run
+is resumed: its salvaged evaluations are replayed (not simulated again) and the log is rewritten with the
+salvaged plus the new records, renamed into place at the end, exactly as `quatgrasp run --resume` does.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from quatgrasp.experiment.config import config_digest
+from quatgrasp.experiment.log import EvaluationLog, read_evaluations
+from quatgrasp.experiment.runner import CONFIG_FILE, LOG_FILE, RESUME_SUFFIX, prepare
+from quatgrasp.experiment.summary import summarize, write_summary
+from quatgrasp.experiment.tasks import RimOutcome, RimTask, build_simulator, run_rim_task
+from quatgrasp.sweep.executors import Executor
+from quatgrasp.sweep.results import RunEntry, read_run_summary
+from quatgrasp.sweep.spec import RunPlan, SweepSpec
+
+SWEEP_FILE = "sweep.yaml"
+#: The config sections a simulator depends on: runs sharing them share one simulator per worker.
+_SIMULATOR_SECTIONS = ("object", "gripper", "sim")
+#: The config sections the rim points depend on (with the simulator's, for the up-front checks).
+_PREPARE_SECTIONS = ("object", "rim_points", "gripper", "sim")
+#: Simulators kept per worker thread (each holds a compiled MuJoCo model of one object and gripper).
+_SIMULATOR_CACHE_SIZE = 4
+
+_worker_state = threading.local()
+
+
+def run_sweep_task(task: RimTask) -> RimOutcome:
+    """Search one rim point of one run in a worker, reusing this thread's simulator for the same object."""
+    key = config_digest({section: task.config[section] for section in _SIMULATOR_SECTIONS})
+    cache: dict[str, Any] = getattr(_worker_state, "simulators", None) or {}
+    _worker_state.simulators = cache
+    simulator = cache.pop(key, None)
+    if simulator is None:
+        simulator = build_simulator(task.config)
+    cache[key] = simulator
+    while len(cache) > _SIMULATOR_CACHE_SIZE:
+        cache.pop(next(iter(cache)))
+    return run_rim_task(task, simulator=simulator)
+
+
+def ignore_interrupts() -> None:
+    """Worker initializer: Ctrl-C goes to the parent, which closes every open log before it exits."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def is_finished(folder: Path) -> bool:
+    """Whether a run folder holds a complete run (its summary says so and its log exists)."""
+    summary = read_run_summary(folder)
+    return bool(summary and summary.get("complete")) and (folder / LOG_FILE).is_file()
+
+
+def _replay_of(records: Sequence[dict[str, Any]], rim_index: int, budget: int) -> tuple[dict[str, Any], ...]:
+    """A rim point's logged records usable for replay: iterations 1, 2, ... up to the first gap."""
+    by_iteration = {record["iteration"]: record for record in records if record["rim_index"] == rim_index}
+    replay: list[dict[str, Any]] = []
+    while len(replay) < budget and len(replay) + 1 in by_iteration:
+        replay.append(by_iteration[len(replay) + 1])
+    return tuple(replay)
+
+
+@dataclass
+class RunState:
+    """A run being executed: its plan, rim points, replayed records, the outcomes so far and its open log."""
+
+    plan: RunPlan
+    folder: Path
+    resolved: dict[str, Any]
+    rim_points: np.ndarray
+    replay: dict[int, tuple[dict[str, Any], ...]]
+    resuming: bool
+    outcomes: dict[int, RimOutcome] = field(default_factory=dict)
+    log: EvaluationLog | None = None
+
+    @property
+    def budget(self) -> int:
+        return int(self.resolved["optimizer"]["budget"])
+
+    @property
+    def log_path(self) -> Path:
+        """Where this session writes: the log itself, or a `.resuming` copy renamed over it at the end."""
+        return self.folder / (LOG_FILE + RESUME_SUFFIX if self.resuming else LOG_FILE)
+
+    def accept(self, outcome: RimOutcome) -> None:
+        """Log a finished rim point's new records (opening the log with the replayed ones first)."""
+        if self.log is None:
+            self.log = EvaluationLog(self.log_path, self.resolved)
+            for index in sorted(self.replay):
+                for record in self.replay[index]:
+                    self.log.write(record)
+        for record in outcome.records[len(self.replay[outcome.rim_index]):]:
+            self.log.write(record)
+        self.outcomes[outcome.rim_index] = outcome
+
+    @property
+    def done(self) -> bool:
+        return len(self.outcomes) == len(self.rim_points)
+
+    def finish(self) -> dict[str, Any]:
+        """Close the log (marked complete when every budget was used), rename it; write and return the summary."""
+        complete = self.done and all(len(outcome.records) == self.budget for outcome in self.outcomes.values())
+        if self.log is not None:
+            try:
+                if complete:
+                    self.log.mark_complete()
+            finally:
+                self.log.close()
+                self.log = None
+                if self.resuming:
+                    os.replace(self.log_path, self.folder / LOG_FILE)
+        records, wall_times = [], []
+        for index in range(len(self.rim_points)):
+            outcome = self.outcomes.get(index)
+            replayed = self.replay[index]
+            records.extend(outcome.records if outcome is not None else replayed)
+            earlier = sum(float(record.get("wall_time_s") or 0.0) for record in replayed)
+            wall_times.append(earlier + (outcome.wall_time_s if outcome is not None else 0.0))
+        summary = summarize(self.resolved, records, self.rim_points.tolist(), complete, wall_times)
+        write_summary(self.folder, summary)
+        return summary
+
+
+@dataclass(frozen=True)
+class SweepProgress:
+    """Counts of the sweep's runs by what this session did with them."""
+
+    skipped: list[str]
+    finished: list[str]
+    incomplete: list[str]
+
+
+def entries_of(spec: SweepSpec, sweep_dir: Path) -> list[RunEntry]:
+    """The results' view of the sweep's runs (name, matrix values, folder)."""
+    return [RunEntry(plan.name, plan.matrix_values, Path(sweep_dir) / plan.name) for plan in spec.runs]
+
+
+def write_sweep_file(spec: SweepSpec, sweep_dir: Path, overrides: Sequence[str]) -> Path:
+    """Record what this sweep folder holds: the sweep file, its expansion and every run's overrides."""
+    document = {
+        "name": spec.name,
+        "sweep_file": str(spec.path),
+        "bases": [str(base) for base in spec.bases],
+        "matrix": spec.matrix,
+        "set": spec.settings,
+        "command_line_set": list(overrides),
+        "axes": spec.axes,
+        "runs": [{"run": plan.name, "matrix_values": plan.matrix_values, "base": str(plan.base),
+                  "overrides": list(plan.overrides), "config_digest": plan.digest} for plan in spec.runs],
+    }
+    path = Path(sweep_dir) / SWEEP_FILE
+    partial = path.with_name(path.name + ".partial")
+    partial.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    os.replace(partial, path)
+    return path
+
+
+def _prepare_runs(plans: Sequence[RunPlan], sweep_dir: Path) -> list[RunState]:
+    """Check every pending run end to end (object, gripper, rim points) and load what it can replay.
+
+    Runs sharing an object, gripper and rim-point settings are checked once. Nothing is written for a
+    run until all of them passed, so a bad run fails the sweep before any work starts.
+    """
+    prepared: dict[str, np.ndarray] = {}
+    states = []
+    for plan in plans:
+        resolved = plan.config.resolved()
+        key = config_digest({section: resolved[section] for section in _PREPARE_SECTIONS})
+        if key not in prepared:
+            prepared[key] = prepare(plan.config).rim_points
+        folder = Path(sweep_dir) / plan.name
+        log_path = folder / LOG_FILE
+        salvaged = read_evaluations(log_path)[0] if log_path.is_file() else []
+        budget = int(resolved["optimizer"]["budget"])
+        rim_points = prepared[key]
+        replay = {index: _replay_of(salvaged, index, budget) for index in range(len(rim_points))}
+        states.append(RunState(plan, folder, resolved, rim_points, replay, resuming=log_path.is_file()))
+    return states
+
+
+def run_sweep(spec: SweepSpec, sweep_dir: Path, executor: Executor,
+              echo: Callable[[str], None] = lambda line: None) -> SweepProgress:
+    """Run every unfinished run of `spec` inside `sweep_dir` on `executor`; finished runs are skipped.
+
+    Tasks go out run by run, so runs finish (and their folders become complete) in order; `echo` gets one
+    line per finished run. On an error or Ctrl-C every open log is closed and its summary written as
+    incomplete before the exception propagates, so the next invocation resumes those runs.
+    """
+    sweep_dir = Path(sweep_dir)
+    skipped = [plan.name for plan in spec.runs if is_finished(sweep_dir / plan.name)]
+    pending = [plan for plan in spec.runs if plan.name not in set(skipped)]
+    states = _prepare_runs(pending, sweep_dir)
+    for state in states:
+        state.folder.mkdir(parents=True, exist_ok=True)
+        (state.folder / CONFIG_FILE).write_text(yaml.safe_dump(state.resolved, sort_keys=False), encoding="utf-8")
+
+    tasks: list[RimTask] = []
+    owners: list[RunState] = []
+    for state in states:
+        for index, point in enumerate(state.rim_points):
+            replay = state.replay[index]
+            if len(replay) == state.budget:
+                state.outcomes[index] = RimOutcome(index, tuple(map(float, point)), list(replay), 0.0)
+                continue
+            tasks.append(RimTask(state.resolved, index, tuple(float(value) for value in point), replay))
+            owners.append(state)
+    echo(f"sweep {spec.name}: {len(spec.runs)} runs, {len(skipped)} already finished, {len(states)} to run "
+         f"({len(tasks)} rim-point tasks on {executor.workers} worker(s))")
+
+    finished: list[str] = []
+    incomplete: list[str] = []
+    started = time.perf_counter()
+    try:
+        for state in states:
+            if state.done:
+                _finish(state, finished, incomplete, len(spec.runs) - len(skipped), started, echo)
+        for task_index, outcome in executor.map_unordered(run_sweep_task, tasks):
+            state = owners[task_index]
+            state.accept(outcome)
+            if state.done:
+                _finish(state, finished, incomplete, len(spec.runs) - len(skipped), started, echo)
+    finally:
+        for state in states:
+            if not state.done or state.log is not None:
+                state.finish()
+                if state.plan.name not in finished + incomplete:
+                    incomplete.append(state.plan.name)
+    return SweepProgress(skipped=skipped, finished=finished, incomplete=incomplete)
+
+
+def _finish(state: RunState, finished: list[str], incomplete: list[str], total: int, started: float,
+            echo: Callable[[str], None]) -> None:
+    """Finish one run's folder and report it."""
+    summary = state.finish()
+    (finished if summary["complete"] else incomplete).append(state.plan.name)
+    epsilons = ", ".join("-" if rim["best_epsilon"] is None else f"{rim['best_epsilon']:.3g}"
+                         for rim in summary["rim_points"])
+    echo(f"[{len(finished) + len(incomplete)}/{total}] {state.plan.name} after {time.perf_counter() - started:.1f} s: "
+         f"best epsilon per rim point {epsilons}")
