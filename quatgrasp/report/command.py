@@ -1,0 +1,84 @@
+"""`quatgrasp report RUN_DIR`: the terminal table (or JSON) and RUN_DIR/report/index.html."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich import box
+from rich.console import Console
+from rich.table import Table
+
+from quatgrasp.report.data import RunData, load_run
+from quatgrasp.report.grasps import RENDERERS, check_renderer
+from quatgrasp.report.writer import write_run_report
+
+STATUS_STYLES = {"success": "green", "object_slipped": "yellow", "object_dropped": "dark_orange",
+                 "collision_initially": "bright_black", "simulation_failure": "red"}
+
+
+def _cell(value: Any, digits: int = 4) -> str:
+    """A terminal table cell: floats rounded, None as a dash."""
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def summary_table(run: RunData) -> Table:
+    """Rim point, status of its best evaluation, best epsilon, evaluations to first success, wall time.
+
+    "1st success" is the 1-based iteration of the first successful evaluation, "-" when none succeeded.
+    """
+    state = "complete" if run.complete else "INCOMPLETE"
+    table = Table(title=f"{run.name}: {state} ({run.summary_source})", title_justify="left",
+                  box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
+    # short headers and no wrapping: the table fits 80 columns (CI logs, pipes)
+    for column in ("rim", "point (m)", "status", "epsilon", "1st success", "evals", "time (s)"):
+        table.add_column(column, justify="left" if column in ("point (m)", "status") else "right", no_wrap=True)
+    for row in run.summary["rim_points"]:
+        point = row.get("point")
+        status = row.get("status") or "not started"
+        table.add_row(
+            str(row["rim_index"]),
+            " ".join(f"{c:.3f}" for c in point) if point else "-",
+            f"[{STATUS_STYLES.get(status, 'default')}]{status}[/]",
+            _cell(row.get("best_epsilon")),
+            _cell(row.get("first_success")),
+            _cell(row.get("evaluations")),
+            _cell(row.get("wall_time_s"), 3),
+        )
+    return table
+
+
+def report_command(
+    run_dir: Annotated[Path, typer.Argument(help="A run folder written by `quatgrasp run`.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON instead of the table.")] = False,
+    renderer: Annotated[str, typer.Option(help=f"Grasp pictures: {', '.join(RENDERERS)}.")] = "auto",
+    out: Annotated[Path | None, typer.Option(help="Report folder (default RUN_DIR/report).")] = None,
+) -> None:
+    """Summarise a run: a table of the best grasp per rim point, and RUN_DIR/report/index.html with pictures.
+
+    An interrupted run (killed, summary.json missing or stale) is reported from the evaluations in its
+    log and marked INCOMPLETE. The last line of output is the path of index.html (not with --json).
+    """
+    check_renderer(renderer)
+    run = load_run(run_dir)
+    errors = Console(stderr=True)
+    if as_json:
+        # the JSON goes to stdout alone, so `quatgrasp report RUN --json | jq` works
+        index = write_run_report(run, out or run.run_dir / "report", renderer=renderer)
+        json.dump(run.summary, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        errors.print(f"report: {index}", highlight=False)
+        return
+    console = Console()
+    console.print(summary_table(run))
+    for note in run.notes:
+        console.print(f"[dark_orange]incomplete:[/] {note}", highlight=False)
+    index = write_run_report(run, out or run.run_dir / "report", renderer=renderer)
+    print(index)

@@ -1,0 +1,175 @@
+"""Load a run folder for reporting: its config, every logged evaluation, and a trustworthy summary.
+
+A run killed mid-way leaves an unfinished MCAP and a missing or stale summary.json; the summary is then
+recomputed from the evaluations that survived, so a report never shows numbers the log does not hold.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from quatgrasp.errors import InputError
+from quatgrasp.experiment.log import read_evaluations
+from quatgrasp.experiment.summary import summarize_rim_point
+
+CONFIG_FILE = "config.yaml"
+LOG_FILE = "evaluations.mcap"
+SUMMARY_FILE = "summary.json"
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+@dataclass
+class RunData:
+    """Everything a report needs about one run folder.
+
+    `summary` has the layout of summary.json (`rim_points` list and `complete`); `summary_source` says
+    whether it was read from summary.json or recomputed from the evaluations.
+    """
+
+    run_dir: Path
+    config: dict[str, Any]
+    records: list[dict[str, Any]]
+    summary: dict[str, Any]
+    complete: bool
+    summary_source: str
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        """The experiment's name from its config, else the folder's name."""
+        return str(self.config.get("name") or self.run_dir.name)
+
+    @property
+    def rim_indices(self) -> list[int]:
+        """Rim point indices in the summary, in order."""
+        return [int(row["rim_index"]) for row in self.summary["rim_points"]]
+
+    def rim_records(self, rim_index: int) -> list[dict[str, Any]]:
+        """The evaluations of one rim point, ordered by iteration."""
+        rows = [r for r in self.records if int(r["rim_index"]) == rim_index]
+        return sorted(rows, key=lambda r: int(r["iteration"]))
+
+    def rim_summary(self, rim_index: int) -> dict[str, Any]:
+        """The summary row of one rim point."""
+        for row in self.summary["rim_points"]:
+            if int(row["rim_index"]) == rim_index:
+                return row
+        raise KeyError(rim_index)
+
+
+def expected_rim_count(config: dict[str, Any]) -> int | None:
+    """How many rim points the config asks for (explicit points win over a count), None if it does not say."""
+    rim = config.get("rim_points")
+    if not isinstance(rim, dict):
+        return None
+    if rim.get("points"):
+        return len(rim["points"])
+    count = rim.get("count")
+    return int(count) if isinstance(count, int) else None
+
+
+def recompute_summary(
+    records: Sequence[dict[str, Any]],
+    config: dict[str, Any],
+    previous: dict[str, Any] | None,
+    complete: bool,
+) -> dict[str, Any]:
+    """A summary.json-shaped dict built from the evaluations themselves.
+
+    Rim point coordinates come from the records (`rim_point`), a stale summary.json, or the config's
+    explicit points, whichever has them; rim points the config expects but the log lacks are `not_started`.
+    """
+    points: dict[int, Any] = {}
+    rim_config = config.get("rim_points") if isinstance(config.get("rim_points"), dict) else {}
+    for index, point in enumerate(rim_config.get("points") or []):
+        points[index] = list(point)
+    for row in (previous or {}).get("rim_points", []):
+        if row.get("point") is not None:
+            points[int(row["rim_index"])] = row["point"]
+    for record in records:
+        if record.get("rim_point") is not None:
+            points[int(record["rim_index"])] = record["rim_point"]
+    indices = {int(r["rim_index"]) for r in records}
+    expected = expected_rim_count(config)
+    if expected is not None:
+        indices |= set(range(expected))
+    rows = []
+    for index in sorted(indices):
+        rim_records = [r for r in records if int(r["rim_index"]) == index]
+        row = summarize_rim_point(index, points.get(index, []), rim_records,
+                                  sum(float(r.get("wall_time_s") or 0.0) for r in rim_records))
+        row["point"] = row["point"] or None
+        rows.append(row)
+    summary = {key: value for key, value in (previous or {}).items() if key not in ("rim_points", "complete")}
+    summary.update(rim_points=rows, complete=complete)
+    return summary
+
+
+def _read_yaml(path: Path) -> dict[str, Any]:
+    """The run's resolved config as a dict (empty when the file is missing)."""
+    if not path.is_file():
+        return {}
+    try:
+        loaded = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise InputError(f"{path}: not valid YAML ({error.__class__.__name__})") from error
+    if loaded is None:
+        return {}
+    if not isinstance(loaded, dict):
+        raise InputError(f"{path}: expected a mapping at the top level")
+    return loaded
+
+
+def _read_summary(path: Path) -> dict[str, Any] | None:
+    """summary.json as a dict, None when missing; a corrupt file counts as missing (a crash mid-write)."""
+    if not path.is_file():
+        return None
+    try:
+        loaded = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        return None
+    if not isinstance(loaded, dict) or not isinstance(loaded.get("rim_points"), list):
+        return None
+    return loaded
+
+
+def load_run(run_dir: str | Path) -> RunData:
+    """Read a run folder; raise InputError naming the folder or file when it is not a readable run.
+
+    The run counts as complete only when the MCAP was finished and summary.json says `complete: true`;
+    otherwise the summary is recomputed from the evaluations in the log.
+    """
+    run_dir = Path(run_dir)
+    if not run_dir.exists():
+        raise InputError(f"{run_dir}: run folder does not exist")
+    if not run_dir.is_dir():
+        raise InputError(f"{run_dir}: not a folder (expected a run folder holding {LOG_FILE})")
+    log_path = run_dir / LOG_FILE
+    if not log_path.is_file():
+        raise InputError(f"{log_path}: missing (not a quatgrasp run folder?)")
+    config = _read_yaml(run_dir / CONFIG_FILE)
+    with open(log_path, "rb") as stream:
+        if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            raise InputError(f"{log_path}: not an MCAP file")
+    records, log_complete = read_evaluations(log_path)
+    previous = _read_summary(run_dir / SUMMARY_FILE)
+    notes: list[str] = []
+    if not log_complete:
+        notes.append(f"{LOG_FILE} is not marked complete (the run was interrupted?); "
+                     f"{len(records)} evaluations read")
+    if previous is None:
+        notes.append(f"{SUMMARY_FILE} is missing or unreadable")
+    elif not previous.get("complete", False):
+        notes.append(f"{SUMMARY_FILE} says the run is not complete")
+    complete = log_complete and previous is not None and bool(previous.get("complete", False))
+    if complete:
+        summary, source = previous, SUMMARY_FILE
+    else:
+        summary, source = recompute_summary(records, config, previous, complete=False), "recomputed from the log"
+    return RunData(run_dir, config, list(records), summary, complete, source, notes)

@@ -1,0 +1,161 @@
+"""Assemble a self-contained index.html (inline CSS, PNG images as base64) from a run and its pictures."""
+
+from __future__ import annotations
+
+import base64
+import html
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from quatgrasp.report.data import RunData
+from quatgrasp.report.plots import OTHER_STATUS_COLOR, STATUS_COLORS, ordered_statuses, status_counts
+
+STYLE = """
+body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1200px; color: #212121; }
+h1 { margin-bottom: 0.2em; } h2 { margin-top: 1.6em; border-bottom: 1px solid #ddd; }
+table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.92em; }
+th, td { border: 1px solid #ccc; padding: 0.3em 0.7em; text-align: right; }
+th { background: #f3f3f3; } td.text { text-align: left; }
+.status { color: white; border-radius: 3px; padding: 0.1em 0.4em; white-space: nowrap; }
+.banner { padding: 0.7em 1em; border-radius: 4px; margin: 1em 0; }
+.incomplete { background: #fff3e0; border: 2px solid #ef6c00; }
+.complete { background: #e8f5e9; border: 1px solid #2e7d32; }
+.grid { display: flex; flex-wrap: wrap; gap: 1em; }
+figure { margin: 0; } figcaption { font-size: 0.85em; color: #555; max-width: 640px; }
+img { max-width: 100%; border: 1px solid #e0e0e0; }
+.meta td { text-align: left; }
+"""
+
+
+@dataclass
+class Picture:
+    """A PNG to embed, with its caption."""
+
+    png: bytes
+    caption: str
+
+
+@dataclass
+class ReportPictures:
+    """Every picture a run report shows; grasp pictures may be missing (with `grasp_note` saying why)."""
+
+    convergence: Picture
+    orientations: Picture
+    statuses: Picture
+    grasps: dict[int, Picture] = field(default_factory=dict)
+    overview: Picture | None = None
+    grasp_note: str = ""
+
+
+def _format(value: object, digits: int = 4) -> str:
+    """A table cell: numbers rounded, None as a dash."""
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def status_badge(status: str | None) -> str:
+    """A coloured status label."""
+    label = status or "not started"
+    color = STATUS_COLORS.get(label, OTHER_STATUS_COLOR)
+    return f'<span class="status" style="background:{color}">{html.escape(label)}</span>'
+
+
+def _image(picture: Picture, alt: str) -> str:
+    """A <figure> with the PNG inline as a data URI."""
+    data = base64.b64encode(picture.png).decode("ascii")
+    return (f'<figure><img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
+            f"<figcaption>{html.escape(picture.caption)}</figcaption></figure>")
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]], text_columns: Sequence[int] = ()) -> str:
+    """An HTML table from already-escaped cells."""
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join(
+        "<tr>" + "".join(f'<td class="text">{c}</td>' if i in text_columns else f"<td>{c}</td>"
+                         for i, c in enumerate(row)) + "</tr>"
+        for row in rows
+    )
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def summary_table(run: RunData) -> str:
+    """The per-rim-point table: the same columns as the terminal table."""
+    rows = []
+    for row in run.summary["rim_points"]:
+        point = row.get("point")
+        rows.append([
+            str(row["rim_index"]),
+            html.escape(", ".join(f"{c:.4f}" for c in point)) if point else "-",
+            status_badge(row.get("status")),
+            _format(row.get("best_objective")),
+            _format(row.get("best_epsilon")),
+            _format(row.get("first_success")),
+            _format(row.get("evaluations")),
+            _format(row.get("wall_time_s"), 3),
+        ])
+    header = ["rim", "point (m)", "best status", "best objective", "best epsilon", "first success",
+              "evaluations", "wall time (s)"]
+    return _table(header, rows, text_columns=(1, 2))
+
+
+def counts_table(run: RunData) -> str:
+    """Evaluations per status for each rim point."""
+    counts = status_counts(run)
+    statuses = ordered_statuses(counts)
+    rows = [[str(i)] + [str(counts[i][s]) for s in statuses] + [str(sum(counts[i].values()))] for i in counts]
+    header = ["rim"] + statuses + ["total"]
+    return _table(header, rows)
+
+
+def _meta(run: RunData) -> str:
+    """Key facts of the run's config."""
+    config = run.config
+    optimizer = config.get("optimizer") or {}
+    facts = [
+        ("run folder", str(run.run_dir)),
+        ("object", str((config.get("object") or {}).get("mesh", "-"))),
+        ("gripper", " ".join(str((config.get("gripper") or {}).get(k, "")) for k in ("model", "preset")).strip() or "-"),
+        ("optimizer", f"{optimizer.get('method', '-')}, budget {optimizer.get('budget', '-')}, "
+                      f"seed {optimizer.get('seed', '-')}"),
+        ("evaluations logged", str(len(run.records))),
+        ("summary", run.summary_source),
+    ]
+    rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in facts)
+    return f'<table class="meta">{rows}</table>'
+
+
+def build_html(run: RunData, pictures: ReportPictures) -> str:
+    """The whole report page as one string."""
+    if run.complete:
+        banner = '<div class="banner complete">Run complete.</div>'
+    else:
+        notes = "".join(f"<li>{html.escape(n)}</li>" for n in run.notes)
+        banner = (f'<div class="banner incomplete"><strong>INCOMPLETE run</strong>: the numbers below are '
+                  f"recomputed from the evaluations that were logged.<ul>{notes}</ul></div>")
+    grasp_figures = "".join(_image(p, f"best grasp at rim point {i}") for i, p in sorted(pictures.grasps.items()))
+    overview = _image(pictures.overview, "overview of all best grasps") if pictures.overview else ""
+    note = f"<p>{html.escape(pictures.grasp_note)}</p>" if pictures.grasp_note else ""
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>quatgrasp report: {html.escape(run.name)}</title>
+<style>{STYLE}</style></head><body>
+<h1>quatgrasp report: {html.escape(run.name)}</h1>
+{banner}
+{_meta(run)}
+<h2>Best grasp per rim point</h2>
+{summary_table(run)}
+<h2>Best grasps</h2>
+{note}
+{overview}
+<div class="grid">{grasp_figures}</div>
+<h2>Convergence</h2>
+{_image(pictures.convergence, "convergence plot")}
+<h2>Evaluated orientations</h2>
+{_image(pictures.orientations, "evaluated orientations")}
+<h2>Outcomes</h2>
+{counts_table(run)}
+{_image(pictures.statuses, "status counts")}
+</body></html>
+"""

@@ -1,0 +1,289 @@
+"""Pictures of grasps: MuJoCo offscreen rendering, and a matplotlib fallback where no GL context exists.
+
+Both renderers take the same inputs, a simulated scene (`mujoco.MjModel` + `mujoco.MjData` after the
+fingers closed) plus the logged contacts, and the same `View` (MuJoCo's free-camera parameters), so the
+fallback shows the grasp from the same side. The overview of all rim points (the paper's Figure 2) is a
+depth composite of one rendering per best grasp: every pixel comes from the scene nearest to the camera.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+import trimesh
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+from PIL import Image
+
+CONTACT_RGBA = np.array([0.9, 0.1, 0.1, 1.0], dtype=np.float32)
+NORMAL_LENGTH = 0.02  # m, the drawn length of a contact's inward normal
+CONTACT_RADIUS = 0.003  # m
+HAND_REACH = 0.25  # m, flange to fingertip of the SDH with fingers open: what a view must keep in frame
+VISIBLE_GROUPS_MAX = 2  # MuJoCo's default MjvOption shows geom groups 0, 1 and 2
+FALLBACK_OBJECT_FACES = 4000  # matplotlib sorts polygons on the CPU: keep the object mesh this coarse
+
+
+@dataclass(frozen=True)
+class View:
+    """A MuJoCo free camera: it looks at `lookat` along (azimuth, elevation) in degrees from `distance`."""
+
+    lookat: tuple[float, float, float]
+    distance: float
+    azimuth: float
+    elevation: float
+
+    def camera(self) -> mujoco.MjvCamera:
+        """This view as a MuJoCo free camera."""
+        camera = mujoco.MjvCamera()
+        camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        camera.lookat[:] = self.lookat
+        camera.distance = self.distance
+        camera.azimuth = self.azimuth
+        camera.elevation = self.elevation
+        return camera
+
+
+@dataclass
+class GraspScene:
+    """One simulated grasp to draw: the closed hand on the object and the contacts that were scored."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    contacts: Sequence[dict[str, Any]]
+
+
+def grasp_view(rim_point: np.ndarray, flange_pos: np.ndarray, side_axis: np.ndarray,
+               object_center: np.ndarray) -> View:
+    """A close view of one grasp from the side of the hand, slightly from above.
+
+    `side_axis` is the flange axis across the closing fingers (x for the SDH and the parallel jaw, whose
+    fingers close along y): seen along it, both fingers and the wall between them are visible side by
+    side. Of its two directions the camera takes the one farther from the object's centre, outside it.
+    """
+    rim_point, flange_pos, side_axis, object_center = (
+        np.asarray(v, dtype=float) for v in (rim_point, flange_pos, side_axis, object_center))
+    lookat = rim_point + 0.3 * (flange_pos - rim_point)
+    distance = 1.6 * max(float(np.linalg.norm(flange_pos - rim_point)), 0.5 * HAND_REACH) + 0.05
+    side = side_axis / max(float(np.linalg.norm(side_axis)), 1e-12)
+    away = max((side, -side), key=lambda d: float(np.linalg.norm(lookat + distance * d - object_center)))
+    from_camera = away + np.array([0.0, 0.0, 0.5])
+    forward = -from_camera / np.linalg.norm(from_camera)
+    azimuth = float(np.degrees(np.arctan2(forward[1], forward[0])))
+    elevation = float(np.degrees(np.arcsin(np.clip(forward[2], -1.0, 1.0))))
+    return View(tuple(lookat), distance, azimuth, elevation)
+
+
+def overview_view(points: np.ndarray, fovy_degrees: float = 45.0) -> View:
+    """A view from above at an angle that keeps every given point (object bounds, hands) in frame."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    low, high = points.min(axis=0), points.max(axis=0)
+    radius = 0.5 * float(np.linalg.norm(high - low))
+    distance = 1.15 * radius / np.tan(np.radians(fovy_degrees) / 2) + 0.05
+    return View(tuple(0.5 * (low + high)), distance, 135.0, -35.0)
+
+
+def png_bytes(image: np.ndarray) -> bytes:
+    """Encode an (h, w, 3) uint8 image as PNG."""
+    buffer = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(image)).save(buffer, format="PNG")
+    return buffer.getvalue()
+
+
+def _add_contact_markers(scene: mujoco.MjvScene, contacts: Sequence[dict[str, Any]]) -> None:
+    """Append a sphere per logged contact and an arrow along its inward normal to a MuJoCo scene."""
+    for contact in contacts:
+        if scene.ngeom + 2 > scene.maxgeom:
+            return
+        point = np.asarray(contact["point"], dtype=float)
+        normal = np.asarray(contact["normal"], dtype=float)
+        normal = normal / max(np.linalg.norm(normal), 1e-12)
+        sphere = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(
+            sphere, mujoco.mjtGeom.mjGEOM_SPHERE, np.full(3, CONTACT_RADIUS), point, np.eye(3).ravel(), CONTACT_RGBA
+        )
+        scene.ngeom += 1
+        arrow = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(arrow, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.eye(3).ravel(), CONTACT_RGBA)
+        mujoco.mjv_connector(arrow, mujoco.mjtGeom.mjGEOM_ARROW, 0.0015, point - NORMAL_LENGTH * normal, point)
+        scene.ngeom += 1
+
+
+class MujocoRenderer:
+    """Offscreen MuJoCo rendering of grasp scenes; creating one fails where no GL context can be made."""
+
+    def __init__(self, model: mujoco.MjModel, width: int = 640, height: int = 480) -> None:
+        """Open a GL context for `model` (the offscreen buffer is enlarged to the image size if needed)."""
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+        # a brighter headlight than MuJoCo's default, so the far side of an object is not lost in shadow
+        model.vis.headlight.ambient[:] = np.maximum(model.vis.headlight.ambient, 0.35)
+        model.vis.headlight.diffuse[:] = np.maximum(model.vis.headlight.diffuse, 0.55)
+        self._renderer = mujoco.Renderer(model, height, width)
+        self.model = model
+
+    def close(self) -> None:
+        """Release the GL context."""
+        self._renderer.close()
+
+    def __enter__(self) -> MujocoRenderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def render(self, scene: GraspScene, view: View) -> tuple[np.ndarray, np.ndarray]:
+        """RGB image (h, w, 3) uint8 and depth in metres (h, w) of one scene from one view."""
+        if scene.model is not self.model:
+            raise ValueError("this renderer was opened for another model")
+        self._renderer.update_scene(scene.data, view.camera())
+        _add_contact_markers(self._renderer.scene, scene.contacts)
+        rgb = self._renderer.render().copy()
+        self._renderer.enable_depth_rendering()
+        try:
+            self._renderer.update_scene(scene.data, view.camera())
+            depth = self._renderer.render().copy()
+        finally:
+            self._renderer.disable_depth_rendering()
+        return rgb, depth
+
+
+def composite_by_depth(images: Sequence[np.ndarray], depths: Sequence[np.ndarray]) -> np.ndarray:
+    """Merge renderings of the same view: each pixel from the image whose surface is nearest there."""
+    stacked_depth = np.stack(depths)
+    nearest = np.argmin(stacked_depth, axis=0)
+    stacked = np.stack(images)
+    return np.take_along_axis(stacked, nearest[None, :, :, None], axis=0)[0]
+
+
+def _unit_sphere_grid(count: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (n, 3) and triangles of a UV sphere: the base shape of spheres, capsules, ellipsoids."""
+    polar = np.linspace(0.0, np.pi, count + 1)
+    azimuth = np.linspace(0.0, 2 * np.pi, 2 * count + 1)
+    p, a = np.meshgrid(polar, azimuth, indexing="ij")
+    vertices = np.stack([np.sin(p) * np.cos(a), np.sin(p) * np.sin(a), np.cos(p)], axis=-1).reshape(-1, 3)
+    rows, cols = p.shape
+    i, j = np.meshgrid(np.arange(rows - 1), np.arange(cols - 1), indexing="ij")
+    corner = (i * cols + j).ravel()
+    quads = np.stack([corner, corner + cols, corner + cols + 1, corner + 1], axis=-1)
+    triangles = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    return vertices, triangles
+
+
+def primitive_triangles(geom_type: int, size: np.ndarray) -> np.ndarray | None:
+    """Triangles (m, 3, 3) of a MuJoCo primitive geom in its own frame; None for planes, meshes, others."""
+    sphere, triangles = _unit_sphere_grid()
+    kinds = mujoco.mjtGeom
+    if geom_type == kinds.mjGEOM_SPHERE:
+        vertices = sphere * size[0]
+    elif geom_type == kinds.mjGEOM_ELLIPSOID:
+        vertices = sphere * size[:3]
+    elif geom_type == kinds.mjGEOM_CAPSULE:
+        # hemispheres of radius size[0] pushed apart by the half-length size[1]
+        vertices = sphere * size[0] + np.outer(np.sign(sphere[:, 2]), [0.0, 0.0, size[1]])
+    elif geom_type == kinds.mjGEOM_CYLINDER:
+        # every ring of the sphere moved onto the rim of the top or bottom cap; the poles become cap centres
+        ring = np.linalg.norm(sphere[:, :2], axis=1, keepdims=True)
+        radial = np.divide(sphere[:, :2], ring, out=np.zeros_like(sphere[:, :2]), where=ring > 1e-9)
+        vertices = np.column_stack([size[0] * radial, np.where(sphere[:, 2] >= 0, size[1], -size[1])])
+    elif geom_type == kinds.mjGEOM_BOX:
+        box = trimesh.creation.box(extents=2 * np.asarray(size[:3]))
+        return np.asarray(box.triangles)
+    else:
+        return None
+    return vertices[triangles]
+
+
+def _shade(rgb: np.ndarray, triangles: np.ndarray, light: np.ndarray) -> np.ndarray:
+    """Lambert shading of flat triangles (two-sided) with some ambient light: (m, 3) colours in [0, 1].
+
+    `rgb` is one colour (3,) for all triangles or one per triangle (m, 3).
+    """
+    normals = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-15)
+    brightness = 0.35 + 0.65 * np.abs(normals @ light)
+    base = np.broadcast_to(np.asarray(rgb, dtype=float)[..., :3], (len(triangles), 3))
+    return np.clip(base * brightness[:, None], 0.0, 1.0)
+
+
+def hand_triangles(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+    """World-frame triangles (m, 3, 3) and base colours (m, 4) of every visible primitive geom.
+
+    The hand is built from primitives and the object from meshes, so this draws the hand (and any other
+    primitive props) but neither the object nor the table plane. Visible means what MuJoCo's viewer shows
+    by default: geom groups 0 to 2 (collision-only copies usually sit in group 3), alpha above zero.
+    """
+    all_triangles, all_colors = [], []
+    for geom in range(model.ngeom):
+        rgba = model.geom_rgba[geom]
+        if rgba[3] <= 0.0 or model.geom_group[geom] > VISIBLE_GROUPS_MAX:
+            continue
+        local = primitive_triangles(int(model.geom_type[geom]), model.geom_size[geom])
+        if local is None:
+            continue
+        rotation = data.geom_xmat[geom].reshape(3, 3)
+        all_triangles.append(local @ rotation.T + data.geom_xpos[geom])
+        all_colors.append(np.repeat(rgba[None], len(local), axis=0))
+    if not all_triangles:
+        return np.zeros((0, 3, 3)), np.zeros((0, 4))
+    return np.concatenate(all_triangles), np.concatenate(all_colors)
+
+
+def coarse_mesh(mesh: trimesh.Trimesh, max_faces: int = FALLBACK_OBJECT_FACES) -> trimesh.Trimesh:
+    """The mesh decimated to about `max_faces` faces for the matplotlib renderer (as is when small enough)."""
+    if len(mesh.faces) <= max_faces:
+        return mesh
+    try:
+        return mesh.simplify_quadric_decimation(face_count=max_faces)
+    except (ImportError, ModuleNotFoundError, ValueError):
+        return mesh
+
+
+def render_matplotlib(
+    scenes: Sequence[GraspScene],
+    object_triangles: np.ndarray,
+    view: View,
+    width: int = 640,
+    height: int = 480,
+    object_rgb: Sequence[float] = (0.78, 0.8, 0.85),
+) -> np.ndarray:
+    """RGB image of the object, every scene's hand geoms, contact points and inward normals, from `view`.
+
+    `object_triangles` (m, 3, 3) are in world coordinates (the object's pose in the first scene).
+    """
+    elevation, azimuth = np.radians(view.elevation), np.radians(view.azimuth)
+    forward = np.array([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation)])
+    light = -forward  # a headlight, as in MuJoCo's default
+    triangles = [np.asarray(object_triangles, dtype=float).reshape(-1, 3, 3)]
+    colors = [_shade(np.asarray(object_rgb), triangles[0], light)]
+    for scene in scenes:
+        hand, rgba = hand_triangles(scene.model, scene.data)
+        triangles.append(hand)
+        colors.append(_shade(rgba[:, :3], hand, light) if len(hand) else np.zeros((0, 3)))
+    dpi = 100
+    figure = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
+    axes = figure.add_axes((0.0, 0.0, 1.0, 1.0), projection="3d")
+    axes.add_collection3d(Poly3DCollection(np.concatenate(triangles), facecolors=np.concatenate(colors), linewidths=0))
+    points = [np.asarray(c["point"], dtype=float) for scene in scenes for c in scene.contacts]
+    if points:
+        normals = np.array([np.asarray(c["normal"], dtype=float) for scene in scenes for c in scene.contacts])
+        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+        tips = np.array(points)
+        segments = np.stack([tips - NORMAL_LENGTH * normals, tips], axis=1)
+        axes.add_collection3d(Line3DCollection(segments, colors=[tuple(CONTACT_RGBA)], linewidths=1.5))
+        axes.scatter(*tips.T, color=tuple(CONTACT_RGBA), s=14, depthshade=False)
+    half = 0.42 * view.distance
+    for set_limits, centre in zip((axes.set_xlim, axes.set_ylim, axes.set_zlim), view.lookat):
+        set_limits(centre - half, centre + half)
+    axes.set_box_aspect((1, 1, 1))
+    # matplotlib's azimuth names where the camera stands; MuJoCo's names where it looks.
+    axes.view_init(elev=-view.elevation, azim=view.azimuth + 180.0)
+    axes.set_axis_off()
+    canvas = FigureCanvasAgg(figure)
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[:, :, :3].copy()

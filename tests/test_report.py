@@ -1,0 +1,288 @@
+"""`quatgrasp report`: loading (complete and killed runs), the table, --json, index.html, renderers, errors."""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import re
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from PIL import Image
+from typer.testing import CliRunner
+
+from quatgrasp.cli import app
+from quatgrasp.experiment.log import EvaluationLog
+from quatgrasp.experiment.summary import summarize, write_summary
+from quatgrasp.report import load_run, write_run_report
+from quatgrasp.report.data import recompute_summary
+from quatgrasp.report.render import (
+    GraspScene,
+    MujocoRenderer,
+    View,
+    composite_by_depth,
+    grasp_view,
+    hand_triangles,
+    primitive_triangles,
+    render_matplotlib,
+)
+
+RIM_POINTS = [[0.02, 0.0, 0.06], [-0.02, 0.0, 0.06]]
+# (rim, iteration, status, objective): rim 0 succeeds at its 3rd evaluation, rim 1 never does.
+OUTCOMES = [
+    (0, 1, "collision_initially", -2.0), (0, 2, "object_slipped", -0.5), (0, 3, "success", 0.04),
+    (0, 4, "success", 0.07), (0, 5, "object_missed", -1.0),
+    (1, 1, "collision_initially", -2.0), (1, 2, "object_dropped", -0.8), (1, 3, "object_slipped", -0.3),
+    (1, 4, "collision_initially", -2.0), (1, 5, "collision_initially", -2.0),
+]
+
+
+def evaluation(rim_index: int, iteration: int, status: str, objective: float) -> dict:
+    """A logged evaluation with every key the runner writes."""
+    angle = 0.3 * iteration + rim_index
+    quaternion = [float(np.cos(angle / 2)), 0.0, float(np.sin(angle / 2)), 0.0]
+    return {
+        "rim_index": rim_index, "rim_point": RIM_POINTS[rim_index], "iteration": iteration,
+        "quaternion": quaternion, "angles": [angle / 2, np.pi / 2, 0.0],
+        "cell": {"depth": 1, "lower": [0.0, 0.0, 0.0], "upper": [1.0, 1.0, 1.0]},
+        "status": status, "objective": objective, "epsilon": max(objective, 0.0), "volume": 1e-9,
+        "contacts": [{"point": [0.02, 0.0, 0.06], "normal": [-1.0, 0.0, 0.0], "mu": 0.8},
+                     {"point": [0.018, 0.0, 0.06], "normal": [1.0, 0.0, 0.0], "mu": 0.8}],
+        "center": [0.0, 0.0, 0.03], "torque_scale": 25.0, "cone_edges": 8, "wall_time_s": 0.01,
+        "flange_pos": [0.2, 0.0, 0.06], "flange_quat": quaternion, "tcp": RIM_POINTS[rim_index],
+        "finger_joints": {"knuckle": 1.571}, "object_pos": [0.0, 0.0, 0.0], "object_quat": [1.0, 0.0, 0.0, 0.0],
+    }
+
+
+RECORDS = [evaluation(*outcome) for outcome in OUTCOMES]
+
+
+def write_run(run_dir: Path, records: list[dict], complete: bool, with_summary: bool = True) -> Path:
+    """A run folder as the runner writes it: config.yaml, evaluations.mcap, summary.json."""
+    run_dir.mkdir(parents=True)
+    config = {"name": "fixture", "object": {"mesh": str(run_dir / "gone.stl")},
+              "rim_points": {"count": 2, "seed": 0, "points": RIM_POINTS},
+              "gripper": {"model": "sdh", "preset": "par", "approach": 0.0},
+              "optimizer": {"method": "bamsoo", "budget": 5, "seed": 0, "options": {}}}
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(config))
+    with EvaluationLog(run_dir / "evaluations.mcap", config) as log:
+        for record in records:
+            log.write(record)
+        if complete:
+            log.mark_complete()
+    if with_summary:
+        write_summary(run_dir, summarize(config, records, RIM_POINTS, complete, [0.05, 0.05]))
+    return run_dir
+
+
+@pytest.fixture
+def complete_run(tmp_path: Path) -> Path:
+    return write_run(tmp_path / "run", RECORDS, complete=True)
+
+
+@pytest.fixture
+def killed_run(tmp_path: Path) -> Path:
+    """A run killed mid-way: MCAP cut inside its last chunks, no summary.json yet."""
+    run_dir = write_run(tmp_path / "killed", RECORDS, complete=False, with_summary=False)
+    log = run_dir / "evaluations.mcap"
+    data = log.read_bytes()
+    log.write_bytes(data[: int(len(data) * 0.6)])
+    return run_dir
+
+
+def invoke(*args: str):
+    return CliRunner().invoke(app, ["report", *args])
+
+
+def embedded_pngs(page: str) -> list[Image.Image]:
+    """Every data-URI PNG of an HTML page, decoded."""
+    found = re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
+    return [Image.open(io.BytesIO(base64.b64decode(item))) for item in found]
+
+
+def test_complete_run_uses_its_summary(complete_run: Path) -> None:
+    run = load_run(complete_run)
+    assert run.complete and run.summary_source == "summary.json" and len(run.records) == 10
+    first, second = run.summary["rim_points"]
+    assert (first["status"], first["best_objective"], first["first_success"]) == ("success", 0.07, 3)
+    assert (second["status"], second["first_success"]) == ("object_slipped", None)
+
+
+def test_killed_run_is_recomputed_from_salvaged_records(killed_run: Path) -> None:
+    run = load_run(killed_run)
+    assert not run.complete and run.summary_source == "recomputed from the log"
+    salvaged = len(run.records)
+    assert 0 < salvaged < len(RECORDS) and run.records == RECORDS[:salvaged]
+    rows = run.summary["rim_points"]
+    assert [row["rim_index"] for row in rows] == [0, 1]  # both expected rim points, even one not yet logged
+    assert sum(row["evaluations"] for row in rows) == salvaged
+    assert rows[0]["point"] == RIM_POINTS[0]
+    assert any("not marked complete" in note for note in run.notes)
+
+
+def test_recomputed_summary_known_answer() -> None:
+    summary = recompute_summary(RECORDS, {"rim_points": {"count": 3}}, None, complete=False)
+    first, second, third = summary["rim_points"]
+    assert (first["best_objective"], first["first_success"], first["evaluations"]) == (0.07, 3, 5)
+    assert first["wall_time_s"] == pytest.approx(0.05)
+    assert (second["best_objective"], second["status"]) == (-0.3, "object_slipped")
+    assert (third["evaluations"], third["status"], third["point"]) == (0, None, None)
+    assert summary["complete"] is False
+
+
+def test_cli_table_and_report(complete_run: Path) -> None:
+    result = invoke(str(complete_run), "--renderer", "matplotlib")
+    assert result.exit_code == 0, result.output
+    lines = result.stdout.strip().splitlines()
+    index = Path(lines[-1])
+    assert index == complete_run / "report" / "index.html" and index.is_file()
+    assert "complete" in result.stdout and "INCOMPLETE" not in result.stdout
+    for status in ("success", "object_slipped"):
+        assert status in result.stdout
+    page = index.read_text()
+    images = embedded_pngs(page)
+    assert len(images) >= 3 and all(image.width > 100 and image.height > 100 for image in images)
+    assert "<script" not in page and 'src="http' not in page  # opens from disk, nothing fetched
+    for status in ("success", "collision_initially", "object_dropped"):
+        assert status in page
+    assert "Grasps not rendered" in page and "gone.stl" in page  # the moved mesh is named, not a crash
+    assert (complete_run / "report" / "convergence.png").is_file()
+
+
+def test_cli_killed_run_says_incomplete(killed_run: Path) -> None:
+    result = invoke(str(killed_run), "--renderer", "matplotlib")
+    assert result.exit_code == 0, result.output
+    assert "INCOMPLETE" in result.stdout
+    page = (killed_run / "report" / "index.html").read_text()
+    assert "INCOMPLETE run" in page and len(embedded_pngs(page)) >= 3
+
+
+def test_cli_json_parses(killed_run: Path) -> None:
+    result = invoke(str(killed_run), "--json", "--renderer", "matplotlib")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["complete"] is False
+    assert [row["rim_index"] for row in summary["rim_points"]] == [0, 1]
+
+
+@pytest.mark.parametrize("kind", ["missing", "file", "empty", "garbage"])
+def test_bad_run_folder_is_one_line_and_exit_2(tmp_path: Path, kind: str) -> None:
+    target = tmp_path / "run"
+    if kind == "file":
+        target.write_text("x")
+    elif kind in ("empty", "garbage"):
+        target.mkdir()
+        if kind == "garbage":
+            (target / "evaluations.mcap").write_text("not an mcap file")
+    result = invoke(str(target))
+    assert result.exit_code == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and str(target) in lines[0]
+
+
+def test_unknown_renderer_names_the_option(complete_run: Path) -> None:
+    result = invoke(str(complete_run), "--renderer", "povray")
+    assert result.exit_code == 2 and "--renderer" in result.stderr
+
+
+# A tiny scene: a box "object" (mesh) between two capsule "fingers" (primitives), on a plane.
+SCENE_XML = """
+<mujoco>
+  <asset><mesh name="box" vertex="-.02 -.02 0  .02 -.02 0  .02 .02 0  -.02 .02 0
+                                  -.02 -.02 .06  .02 -.02 .06  .02 .02 .06  -.02 .02 .06"/></asset>
+  <worldbody>
+    <light pos="0 0 1"/>
+    <geom type="plane" size=".5 .5 .01" rgba=".9 .9 .9 1"/>
+    <body name="object"><freejoint/><geom type="mesh" mesh="box" rgba=".7 .7 .8 1"/></body>
+    <body name="hand" pos="0 0 .12">
+      <geom type="box" size=".03 .03 .01" rgba=".2 .2 .25 1"/>
+      <geom type="capsule" fromto=".026 0 0 .026 0 -.07" size=".006" rgba=".3 .3 .9 1"/>
+      <geom type="capsule" fromto="-.026 0 0 -.026 0 -.07" size=".006" rgba=".3 .3 .9 1"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+CONTACTS = [{"point": [0.02, 0.0, 0.05], "normal": [-1.0, 0.0, 0.0], "mu": 0.8},
+            {"point": [-0.02, 0.0, 0.05], "normal": [1.0, 0.0, 0.0], "mu": 0.8}]
+
+
+@pytest.fixture(scope="module")
+def tiny_scene() -> GraspScene:
+    model = mujoco.MjModel.from_xml_string(SCENE_XML)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    return GraspScene(model, data, CONTACTS)
+
+
+def box_triangles() -> np.ndarray:
+    return primitive_triangles(int(mujoco.mjtGeom.mjGEOM_BOX), np.array([0.02, 0.02, 0.03])) + [0, 0, 0.03]
+
+
+def test_matplotlib_fallback_draws_hand_object_and_contacts(tiny_scene: GraspScene) -> None:
+    hand, colors = hand_triangles(tiny_scene.model, tiny_scene.data)
+    assert len(hand) > 0 and colors.shape == (len(hand), 4)
+    assert hand[..., 2].min() == pytest.approx(0.12 - 0.07 - 0.006, abs=1e-9)  # fingertip capsule caps
+    view = grasp_view(np.array([0.02, 0.0, 0.05]), np.array([0.0, 0.0, 0.12]), np.array([0.0, 1.0, 0.0]), np.zeros(3))
+    image = render_matplotlib([tiny_scene], box_triangles(), view, width=320, height=240)
+    assert image.shape == (240, 320, 3) and image.dtype == np.uint8
+    background = np.all(image == 255, axis=-1)
+    assert background.mean() < 0.97  # something was drawn
+    red = (image[..., 0] > 180) & (image[..., 1] < 90) & (image[..., 2] < 90)
+    blue = (image[..., 2] > 150) & (image[..., 0] < 120)
+    assert red.sum() > 5 and blue.sum() > 20  # the contacts and the fingers are visible
+
+
+def test_mujoco_render_and_depth_composite(tiny_scene: GraspScene) -> None:
+    try:
+        renderer = MujocoRenderer(tiny_scene.model, 160, 120)
+    except Exception as error:  # noqa: BLE001 - no GL here: the fallback test covers rendering
+        pytest.skip(f"no OpenGL context: {error}")
+    view = View((0.0, 0.0, 0.06), 0.4, 200.0, -25.0)
+    with renderer:
+        rgb, depth = renderer.render(tiny_scene, view)
+    assert rgb.shape == (120, 160, 3) and depth.shape == (120, 160)
+    assert rgb.std() > 5 and np.isfinite(depth).all()
+    assert 0.2 < depth[60, 80] < 0.4  # the centre pixel sees the object, about 0.4 m minus its half-width away
+
+
+def test_composite_takes_the_nearest_surface() -> None:
+    red, blue = np.zeros((2, 3, 3), np.uint8), np.zeros((2, 3, 3), np.uint8)
+    red[..., 0], blue[..., 2] = 255, 255
+    near_left = np.array([[1.0, 1.0, 5.0], [1.0, 5.0, 5.0]])
+    merged = composite_by_depth([red, blue], [near_left, 6.0 - near_left])
+    np.testing.assert_array_equal(merged[..., 0] == 255, near_left < 3.0)
+    np.testing.assert_array_equal(merged[..., 2] == 255, near_left > 3.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(radius=st.floats(0.001, 0.05), half_length=st.floats(0.0, 0.1))
+def test_capsule_triangles_lie_on_the_capsule(radius: float, half_length: float) -> None:
+    vertices = primitive_triangles(int(mujoco.mjtGeom.mjGEOM_CAPSULE), np.array([radius, half_length, 0.0]))
+    vertices = vertices.reshape(-1, 3)
+    axis_point = np.clip(vertices[:, 2], -half_length, half_length)
+    distance = np.linalg.norm(vertices - np.column_stack([0 * axis_point, 0 * axis_point, axis_point]), axis=1)
+    np.testing.assert_allclose(distance, radius, rtol=1e-9, atol=1e-12)
+    assert vertices[:, 2].max() == pytest.approx(half_length + radius)
+
+
+@settings(max_examples=40, deadline=None)
+@given(radius=st.floats(0.001, 0.05), half_length=st.floats(0.001, 0.1))
+def test_cylinder_triangles_lie_on_the_cylinder(radius: float, half_length: float) -> None:
+    vertices = primitive_triangles(int(mujoco.mjtGeom.mjGEOM_CYLINDER), np.array([radius, half_length, 0.0]))
+    vertices = vertices.reshape(-1, 3)
+    radial = np.linalg.norm(vertices[:, :2], axis=1)
+    on_side = np.isclose(radial, radius)
+    on_cap = np.isclose(np.abs(vertices[:, 2]), half_length) & (radial <= radius * (1 + 1e-9))
+    assert np.all(on_side | on_cap)
+    assert np.all(np.abs(vertices[:, 2]) <= half_length * (1 + 1e-12))
+
+
+def test_write_run_report_is_reusable_for_other_folders(complete_run: Path, tmp_path: Path) -> None:
+    index = write_run_report(load_run(complete_run), tmp_path / "elsewhere", renderer="matplotlib")
+    assert index == tmp_path / "elsewhere" / "index.html" and index.is_file()
