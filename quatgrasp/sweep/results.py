@@ -199,7 +199,7 @@ def write_junit(path: Path, sweep_name: str, runs: Sequence[RunEntry], rows: Seq
                 failure = ElementTree.SubElement(
                     case, "failure", type="fail-under",
                     message=f"{len(below)} of {len(run_rows_)} rim points have best epsilon below {fail_under:g}")
-                failure.text = "\n".join(lines)
+                failure.text = "\n".join(line for line, row in zip(lines, run_rows_) if row in below)
         ElementTree.SubElement(case, "system-out").text = "\n".join(lines)
     suite.set("tests", str(len(runs)))
     suite.set("failures", str(failures))
