@@ -53,3 +53,7 @@ app.command("report")(report_command)
 from quatgrasp.bench.cli import bench_command  # noqa: E402 - registered after the app exists
 
 app.command("bench")(bench_command)
+
+from quatgrasp.sweep.command import sweep_command  # noqa: E402 - registered after the app exists
+
+app.command("sweep")(sweep_command)
