@@ -29,7 +29,8 @@
         <position kp="14" forcerange="-1.4 1.4"/>
       </default>
       <default class="knuckle_joint">
-        <joint axis="0 0 1" range="0 1.571"/>
+        <!-- the knuckle drive moves both mirrored hinges: each carries half of the drive's damping -->
+        <joint axis="0 0 1" range="0 1.571" damping="0.6"/>
         <position ctrlrange="0 1.571"/>
       </default>
       <default class="visual">

@@ -14,7 +14,7 @@ Objective (what the optimisers maximise; finite for every orientation, bands ord
     object_dropped                             0 + g(eps)
     object_missed                             -1 - tanh(d / 5 cm)      d: closest hand-object distance
     collision_initially                       -2 - tanh(p / 5 mm)      p: deepest initial penetration
-    simulation_failure                        -3
+    simulation_failure                        -3.5   (below every graded band, which ends at -3)
 
 with g(eps) = (1 + tanh(eps / 0.1)) / 2 in (0, 1): eps is the signed GWS epsilon of the contacts after
 closing (negative = distance to force closure), so every band has a slope.
@@ -61,7 +61,7 @@ class SimSettings:
     lift_time: float = 0.3  # smooth ramp of the lift (s)
     hold_time: float = 0.1  # held at the top before the slip test (s)
     slip_threshold: float = 0.01  # object motion relative to the hand during lift that still counts as held
-    rim_radius: float | None = 0.03  # a success is local when every contact lies this close to the rim point
+    rim_radius: float | None = 0.04  # a success is local when every contact lies this close to the rim point
     cone_edges: int = 8
     contact_merge_tol: float = 0.002  # near-duplicate contacts merged before the hull (m)
     impratio: float = 10.0
@@ -166,7 +166,7 @@ def objective_for(status: str, epsilon_value: float, rim_local: bool, penetratio
         return -1.0 - float(np.tanh(miss_distance / 0.05))
     if status == "collision_initially":
         return -2.0 - float(np.tanh(penetration / 0.005))
-    return -3.0
+    return -3.5
 
 
 def _quat_to_mat(q: np.ndarray) -> np.ndarray:

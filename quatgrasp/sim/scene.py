@@ -82,6 +82,9 @@ def _attach_gripper(spec: mujoco.MjSpec, gripper: Gripper, object_friction: floa
     it is set to the geometric mean of the pad's and the object's coefficients.
     """
     child = gripper.spec()
+    # the scene's options rule; aligning the child's avoids MuJoCo's attach-conflict warnings
+    for name in ("timestep", "integrator", "cone", "impratio", "noslip_iterations", "gravity"):
+        setattr(child.option, name, getattr(spec.option, name))
     frame = spec.worldbody.add_frame()
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="Attach conflict")

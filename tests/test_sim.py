@@ -1,0 +1,177 @@
+"""GraspSimulator on known cases: square PAR grasps, collisions, misses, instability, determinism."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+import trimesh
+from hypothesis import given
+from hypothesis import strategies as st
+
+from quatgrasp.errors import InputError
+from quatgrasp.objects import GraspObject
+from quatgrasp.resources import model_path
+from quatgrasp.sim import STATUSES, GraspSimulator, SimSettings, load_gripper, objective_for
+
+PALM_DOWN = np.array([0.0, 1.0, 0.0, 0.0])  # flange z -> world -z: fingers close along world y
+UPRIGHT = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def box_object(extents=(0.04, 0.04, 0.12), mass=0.2, friction=0.8) -> GraspObject:
+    """A box standing on the table at z = 0, as a GraspObject with exact rigid-body data."""
+    mesh = trimesh.creation.box(extents=extents)
+    mesh.apply_translation([0.0, 0.0, extents[2] / 2])
+    com = np.asarray(mesh.center_mass)
+    return GraspObject(name="box", path=Path("box"), mesh=mesh, parts=[mesh], mass=mass, friction=friction,
+                       center_of_mass=com, inertia=mesh.moment_inertia * (mass / mesh.mass),
+                       r_max=float(np.linalg.norm(mesh.vertices - com, axis=1).max()), table_z=0.0)
+
+
+@pytest.fixture(scope="module")
+def sdh_box() -> GraspSimulator:
+    return GraspSimulator(box_object(), load_gripper("sdh", "par"))
+
+
+@pytest.fixture(scope="module")
+def square(sdh_box):
+    return sdh_box.evaluate((0.0, 0.0, 0.10), PALM_DOWN)
+
+
+def test_square_par_grasp_of_a_box_succeeds_with_force_closure(square):
+    assert square.status == "success"
+    assert square.epsilon > 0 and square.volume > 0
+    assert square.rim_local and square.objective > 3.0
+    assert square.slip < 0.01
+
+
+def test_contact_normals_point_into_the_object(square, sdh_box):
+    points = np.array([c.point for c in square.contacts])
+    normals = np.array([c.normal for c in square.contacts])
+    # the box's side faces at y = +-0.02: the inward normal is -sign(y) along y
+    assert np.allclose(np.abs(points[:, 1]), 0.02, atol=1e-3)
+    assert np.allclose(normals[:, 1], -np.sign(points[:, 1]), atol=1e-3)
+    assert np.all(np.sum(normals * (sdh_box.obj.center_of_mass - points), axis=1) > 0)
+    # mu is the contact's friction: the geometric mean of the rubber pad's 1.0 and the object's 0.8
+    assert all(c.mu == pytest.approx(np.sqrt(0.8)) for c in square.contacts)
+
+
+def test_result_carries_the_pose_and_serialises(square):
+    assert np.allclose(square.tcp, [0, 0, 0.10])
+    assert np.allclose(square.flange_quat, PALM_DOWN)
+    assert np.allclose(square.flange_pos, [-0.01905, 0.0, 0.10 + 0.2071])  # R_x(pi) maps the TCP below the flange
+    assert square.finger_joints["knuckle"] == pytest.approx(1.571, abs=0.02)
+    assert square.finger_joints["finger2_proximal"] < 0.35  # stopped by the box, short of the target
+    data = json.loads(json.dumps(square.to_dict(), allow_nan=False))
+    assert data["status"] == "success" and len(data["contacts"]) == len(square.contacts)
+    assert set(data["contacts"][0]) == {"point", "normal", "mu"}
+
+
+def test_palm_inside_the_object_is_an_initial_collision(sdh_box):
+    result = sdh_box.evaluate((0.0, 0.0, 0.06), UPRIGHT)
+    assert result.status == "collision_initially" and result.steps == 0
+    assert result.penetration > 0.01
+    assert -3.0 <= result.objective <= -2.0
+
+
+def test_closing_on_air_misses_and_is_graded_by_distance(sdh_box):
+    near = sdh_box.evaluate((0.0, 0.0, 0.16), PALM_DOWN)
+    far = sdh_box.evaluate((0.0, 0.0, 0.40), PALM_DOWN)
+    assert near.status == far.status == "object_missed"
+    assert near.contacts == [] and 0 < near.miss_distance < far.miss_distance
+    assert -2.0 < far.objective < near.objective <= -1.0
+
+
+def test_approach_path_through_the_object_is_a_collision():
+    """Upright hand whose fingers close above the box: free at the pose, but the approach from below hits."""
+    obj = box_object()
+    rim = (0.0, 0.0, 0.12 + 0.2071 + 0.01)
+    fixed = GraspSimulator(obj, load_gripper("sdh", "par")).evaluate(rim, UPRIGHT)
+    approached = GraspSimulator(obj, load_gripper("sdh", "par"), SimSettings(approach=0.1)).evaluate(rim, UPRIGHT)
+    assert fixed.status == "object_missed"
+    assert approached.status == "collision_initially"
+
+
+def test_same_input_same_result_whatever_came_before(sdh_box, square):
+    sdh_box.evaluate((0.0, 0.0, 0.06), UPRIGHT)
+    sdh_box.evaluate((0.01, 0.0, 0.09), np.array([0.2, 0.9, 0.3, 0.1]))
+    again = sdh_box.evaluate((0.0, 0.0, 0.10), PALM_DOWN)
+    first, second = square.to_dict(), again.to_dict()
+    for timing in ("wall_time_s", "timings"):
+        first.pop(timing), second.pop(timing)
+    assert first == second
+
+
+def test_final_state_replays_the_episode(sdh_box, square):
+    closed = sdh_box.final_state((0.0, 0.0, 0.10), PALM_DOWN, "closed")
+    lifted = sdh_box.final_state((0.0, 0.0, 0.10), PALM_DOWN, "lifted")
+    assert isinstance(closed, mujoco.MjData) and closed is not sdh_box.data
+    model, index = sdh_box.model, sdh_box.index
+    knuckle = model.jnt_qposadr[model.joint("hand/finger2_proximal").id]
+    assert closed.qpos[knuckle] == square.finger_joints["finger2_proximal"]
+    lift = lifted.xipos[index.object_body, 2] - closed.xipos[index.object_body, 2]
+    assert lift == pytest.approx(0.10, abs=0.01)
+    with pytest.raises(InputError, match="stage"):
+        sdh_box.final_state((0.0, 0.0, 0.10), PALM_DOWN, "flying")
+
+
+def _exploding_jaw(tmp_path: Path) -> Path:
+    """A parallel jaw whose actuator is absurdly stiff for its 1 mg jaws: explicit integration blows up."""
+    folder = tmp_path / "jaw"
+    shutil.copytree(model_path("parallel_jaw"), folder)
+    xml = folder / "parallel_jaw.xml"
+    text = xml.read_text().replace('kp="800"', 'kp="1e12"').replace('forcerange="-40 40"', 'forcerange="-1e12 1e12"')
+    text = text.replace('damping="20" armature="0.01"', 'damping="0" armature="0"').replace('mass="0.05"', 'mass="1e-6"')
+    xml.write_text(text)
+    return folder / "gripper.yaml"
+
+
+def test_an_unstable_simulation_is_a_result_not_an_exception(tmp_path):
+    sim = GraspSimulator(box_object(), load_gripper(_exploding_jaw(tmp_path)))
+    result = sim.evaluate((0.0, 0.0, 0.10), PALM_DOWN)
+    assert result.status == "simulation_failure" and result.message
+    assert np.isfinite(result.objective) and result.objective < -3.0
+    json.dumps(result.to_dict(), allow_nan=False)
+
+
+def test_parallel_jaw_grasps_the_box_through_the_same_contract():
+    sim = GraspSimulator(box_object(), load_gripper("parallel_jaw"))
+    held = sim.evaluate((0.0, 0.0, 0.10), PALM_DOWN)
+    assert held.status == "success" and held.epsilon > 0
+    assert set(held.finger_joints) == {"jaw", "jaw_mirror"}
+    assert held.finger_joints["jaw"] == pytest.approx(0.045 - 0.02, abs=0.002)  # jaws stopped by the 40 mm box
+    assert sim.evaluate((0.0, 0.0, 0.40), PALM_DOWN).status == "object_missed"
+
+
+def test_bad_inputs_name_the_field(sdh_box):
+    with pytest.raises(InputError, match="rim_point"):
+        sdh_box.evaluate((0.0, np.nan, 0.1), PALM_DOWN)
+    with pytest.raises(InputError, match="q:"):
+        sdh_box.evaluate((0.0, 0.0, 0.1), (0.0, 0.0, 0.0, 0.0))
+    with pytest.raises(InputError, match="sim.timestep"):
+        SimSettings(timestep=-0.002)
+    with pytest.raises(InputError, match="sim.rim_radius"):
+        SimSettings(rim_radius=0.0)
+
+
+BAND_ORDER = [("success", True), ("success", False), ("object_slipped", False), ("object_dropped", False),
+              ("object_missed", False), ("collision_initially", False), ("simulation_failure", False)]
+
+
+@given(eps=st.floats(-2.0, 2.0), depth=st.floats(0.0, 1.0), distance=st.floats(0.0, 1.0))
+def test_objective_bands_are_ordered_and_finite(eps, depth, distance):
+    values = [objective_for(status, eps, local, depth, distance) for status, local in BAND_ORDER]
+    assert all(np.isfinite(values))
+    assert all(a >= b for a, b in zip(values, values[1:]))
+    assert {status for status, _ in BAND_ORDER} == set(STATUSES)
+
+
+@given(a=st.floats(-1.0, 1.0), b=st.floats(-1.0, 1.0))
+def test_objective_grows_with_epsilon_within_a_status(a, b):
+    low, high = sorted((a, b))
+    for status in ("success", "object_slipped", "object_dropped"):
+        assert objective_for(status, low, True, 0, 0) <= objective_for(status, high, True, 0, 0)
