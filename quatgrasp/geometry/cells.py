@@ -47,13 +47,21 @@ class Cell:
     def split(self, method: str) -> list[Cell]:
         """The children: `octree` (8, halving every side) or `longest` (3 along the longest arc)."""
         if method == "octree":
-            return octree_split(self)
+            return _with_quaternions(octree_split(self))
         if method == "longest":
-            return longest_split(self)
+            return _with_quaternions(longest_split(self))
         raise InputError(f"split: unknown method '{method}' (expected one of {', '.join(SPLITS)})")
 
     def __repr__(self) -> str:
         return f"Cell(lower={self.lower.tolist()}, upper={self.upper.tolist()}, depth={self.depth})"
+
+
+def _with_quaternions(cells: list[Cell]) -> list[Cell]:
+    """Fill the cells' cached centre quaternions with one vectorised call (the optimisers' hot path)."""
+    quaternions = from_hyperspherical(np.stack([cell.center for cell in cells]))
+    for cell, quaternion in zip(cells, quaternions):
+        cell.__dict__["quaternion"] = quaternion
+    return cells
 
 
 def root_cell(domain: str = "so3") -> Cell:

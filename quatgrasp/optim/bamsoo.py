@@ -3,9 +3,10 @@
 Each new child gets N += 1 (N counts every node value assigned). If its UCB mu + B_N sigma reaches the best
 real value f+, f is evaluated there and the GP updated; otherwise the child keeps its LCB mu - B_N sigma as
 a value without an evaluation. B_N = sqrt(2 log(pi^2 N^2 / (6 eta))). The middle child of a 3-way split
-inherits a real parent value (never an LCB as if it were real). If `max_nodes_per_evaluation` nodes pass
-without a real evaluation, the next expansion evaluates its best-UCB child, so the tree cannot grow
-without evaluating.
+inherits a real parent value (never an LCB as if it were real); a child whose rotation was already
+evaluated (antipodes in the s3 domain) takes that value. If `max_nodes_per_evaluation` nodes pass without
+a real evaluation, the next expansion evaluates its best-UCB child, so the tree cannot grow without
+evaluating. The GP prediction is vectorised over all children of a split (and redone after an evaluation).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from quatgrasp.errors import InputError
-from quatgrasp.geometry.cells import Cell, center_child_index
+from quatgrasp.geometry.cells import center_child_index
 from quatgrasp.optim.gp import GaussianProcess
 from quatgrasp.optim.objective import Objective
 from quatgrasp.optim.tree import Node, check_split, optimistic_search
@@ -44,49 +45,42 @@ def run_bamsoo(
         raise InputError(f"eta: must be in (0, 1), got {eta}")
     if not (isinstance(max_nodes_per_evaluation, int) and max_nodes_per_evaluation > 0):
         raise InputError(f"max_nodes_per_evaluation: expected a positive integer, got {max_nodes_per_evaluation!r}")
-    gp = GaussianProcess(kernel, kappa=kappa, jitter=jitter, capacity=max(objective.budget, 1))
+    gp = GaussianProcess(kernel, kappa=kappa, jitter=jitter, capacity=objective.budget)
     center = center_child_index(split)
-    state = {"nodes": 1, "since_evaluation": 0}
-
-    def evaluate(cell: Cell) -> float:
-        value, new = objective(cell.quaternion, cell)
-        if new:
-            gp.add(cell.quaternion, value)
-            state["since_evaluation"] = 0
-        return value
+    counts = {"nodes": 1, "since_evaluation": 0}  # the root is node 1
 
     def expand(parent: Node) -> Iterator[Node]:
         cells = parent.cell.split(split)
-        inherited = {center} if center is not None and parent.real else set()
-        pending = [i for i in range(len(cells)) if i not in inherited]
-        force = state["since_evaluation"] >= max_nodes_per_evaluation
-        predictions: dict[int, tuple[float, float]] = {}
+        chart = np.stack([cell.quaternion for cell in cells])
+        world = objective.world_many(chart)
+        known = objective.lookup_many(world)
+        inherited = center if center is not None and parent.real else None
+        candidates = [i for i in range(len(cells)) if i != inherited and known[i] is None]
+        force = counts["since_evaluation"] >= max_nodes_per_evaluation
+        mean, std = {}, {}
         for index, cell in enumerate(cells):
-            state["nodes"] += 1
-            state["since_evaluation"] += 1
-            if index in inherited:
+            counts["nodes"] += 1
+            counts["since_evaluation"] += 1
+            if index == inherited:
                 yield Node(cell, parent.value, True)
                 continue
-            known = objective.lookup(objective.world(cell.quaternion))
-            if known is not None:
-                yield Node(cell, known, True)
+            if known[index] is not None:
+                yield Node(cell, known[index], True)
                 continue
-            if index not in predictions:
-                rest = [i for i in pending if i >= index]
-                mean, std = gp.predict(np.stack([cells[i].quaternion for i in rest]))
-                predictions = {i: (m, s) for i, m, s in zip(rest, mean, std)}
-            mean_i, std_i = predictions[index]
-            width = confidence_width(state["nodes"], eta)
-            best_real = objective.best_value
-            forced = force and index == max(
-                (i for i in pending if i >= index), key=lambda i: predictions[i][0] + width * predictions[i][1]
-            )
-            if forced or mean_i + width * std_i >= best_real:
-                value = evaluate(cell)
+            remaining = [i for i in candidates if i >= index]
+            if index not in mean:
+                predicted_mean, predicted_std = gp.predict(chart[remaining])
+                mean, std = dict(zip(remaining, predicted_mean)), dict(zip(remaining, predicted_std))
+            width = confidence_width(counts["nodes"], eta)
+            forced = force and index == max(remaining, key=lambda i: mean[i] + width * std[i])
+            if forced or mean[index] + width * std[index] >= objective.best_value:
+                value = objective.evaluate_new(world[index], cell)
+                gp.add(chart[index], value)
+                counts["since_evaluation"] = 0
                 force = False
-                predictions = {}
+                mean, std = {}, {}
                 yield Node(cell, value, True)
             else:
-                yield Node(cell, mean_i - width * std_i, False)
+                yield Node(cell, mean[index] - width * std[index], False)
 
     optimistic_search(objective, domain, h_max, expand)

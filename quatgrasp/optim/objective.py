@@ -65,6 +65,22 @@ class Objective:
         """The canonical rotation that f sees for a quaternion of the (unrotated) chart."""
         return canonicalize(self._left_multiply @ chart_quaternion)
 
+    def world_many(self, chart_quaternions: np.ndarray) -> np.ndarray:
+        """`world` for a stack of chart quaternions (m, 4)."""
+        return canonicalize(chart_quaternions @ self._left_multiply.T)
+
+    def lookup_many(self, world_quaternions: np.ndarray) -> list[float | None]:
+        """`lookup` for a stack of canonical rotations (m, 4), with one matrix product."""
+        if not self.history:
+            return [None] * len(world_quaternions)
+        seen = self._seen[: self.count]
+        closeness = seen @ world_quaternions.T
+        nearest = np.argmax(np.abs(closeness), axis=0)
+        signs = np.where(closeness[nearest, np.arange(len(nearest))] < 0.0, -1.0, 1.0)
+        distances = np.linalg.norm(seen[nearest] - signs[:, None] * world_quaternions, axis=1)
+        return [self.history[i].value if d < SAME_ROTATION_TOLERANCE else None
+                for i, d in zip(nearest.tolist(), distances.tolist())]
+
     def lookup(self, world_quaternion: np.ndarray) -> float | None:
         """The value of an already evaluated rotation (q or -q), or None."""
         if not self.history:
@@ -81,6 +97,10 @@ class Objective:
         known = self.lookup(q)
         if known is not None:
             return known, False
+        return self.evaluate_new(q, cell), True
+
+    def evaluate_new(self, q: np.ndarray, cell: Cell | None = None) -> float:
+        """f at the canonical rotation q, known not to be evaluated yet: record it and report it."""
         if self.exhausted:
             raise BudgetExhausted
         value = float(self.f(q.copy()))
@@ -92,7 +112,7 @@ class Objective:
         self.best_value = max(self.best_value, value)
         if self.callback is not None:
             self.callback(evaluation)
-        return value, True
+        return value
 
     def best(self) -> Evaluation:
         """The best real evaluation so far (the first one on ties)."""
