@@ -56,7 +56,7 @@ def summary_table(run: RunData) -> Table:
 
 
 def report_command(
-    run_dir: Annotated[Path, typer.Argument(help="A run folder written by `quatgrasp run`.")],
+    run_dir: Annotated[Path, typer.Argument(help="A run folder written by `quatgrasp run`, or a sweep folder of `quatgrasp sweep`.")],
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON instead of the table.")] = False,
     renderer: Annotated[str, typer.Option(help=f"Grasp pictures: {', '.join(RENDERERS)}.")] = "auto",
     out: Annotated[Path | None, typer.Option(help="Report folder (default RUN_DIR/report).")] = None,
@@ -67,6 +67,11 @@ def report_command(
     log and marked INCOMPLETE. The last line of output is the path of index.html (not with --json).
     """
     check_renderer(renderer)
+    from quatgrasp.sweep.report import is_sweep_folder, report_sweep
+
+    if is_sweep_folder(run_dir):
+        report_sweep(run_dir, as_json=as_json, renderer=renderer, out=out)
+        return
     run = load_run(run_dir)
     errors = Console(stderr=True)
     if as_json:

@@ -13,6 +13,7 @@ import html
 import json
 import os
 import statistics
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +30,7 @@ from quatgrasp.report.writer import INDEX_FILE, write_run_report
 from quatgrasp.sweep.engine import SWEEP_FILE
 from quatgrasp.sweep.plots import COMPARISON_PLOT, comparison_png, group_rows
 from quatgrasp.sweep.results import SWEEP_SUMMARY_JSON, RunEntry, run_rows
+from quatgrasp.sweep.spec import value_label
 
 REPORT_FOLDER = "report"
 
@@ -110,14 +112,14 @@ def run_statistics(sweep: SweepData) -> list[dict[str, Any]]:
 
 
 def terminal_table(sweep: SweepData) -> Table:
-    """The runs of a sweep for the terminal: matrix values, successes, median and minimum best epsilon."""
+    """The runs of a sweep for the terminal (their names carry the matrix values): successes, best epsilons."""
     state = "complete" if all(sweep.complete.values()) else "INCOMPLETE"
     table = Table(title=f"sweep {sweep.name}: {len(sweep.entries)} runs, {state}", title_justify="left",
                   box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
-    for column in ("run", *sweep.axes, "done", "success", "median eps", "min eps"):
-        table.add_column(column, no_wrap=column != "run")
+    for column in ("run", "done", "success", "median eps", "min eps"):
+        table.add_column(column, no_wrap=True, justify="left" if column == "run" else "right")
     for row in run_statistics(sweep):
-        table.add_row(row["run"], *(str(row[axis]) for axis in sweep.axes), "yes" if row["complete"] else "NO",
+        table.add_row(row["run"], "yes" if row["complete"] else "NO",
                       f"{row['successes']}/{row['rim_points']}", _number(row["median_best_epsilon"]),
                       _number(row["min_best_epsilon"]))
     return table
@@ -149,7 +151,7 @@ def build_sweep_html(sweep: SweepData, plot_png: bytes, report_links: dict[str, 
         link = report_links.get(row["run"])
         name = html.escape(row["run"])
         runs_rows.append([f'<a href="{html.escape(link)}">{name}</a>' if link else name,
-                          *(html.escape(str(row[axis])) for axis in sweep.axes),
+                          *(html.escape(value_label(row[axis])) for axis in sweep.axes),
                           "yes" if row["complete"] else "<b>no</b>", f"{row['successes']}/{row['rim_points']}",
                           str(row["evaluations"]), _number(row["median_best_epsilon"]),
                           _number(row["min_best_epsilon"])])
@@ -194,3 +196,25 @@ def write_sweep_report(sweep_dir: Path, out: Path | None = None, renderer: str =
     index = out / INDEX_FILE
     index.write_text(build_sweep_html(sweep, plot_png, links), encoding="utf-8")
     return sweep, index
+
+
+def report_sweep(sweep_dir: Path, as_json: bool = False, renderer: str = "auto", out: Path | None = None) -> Path:
+    """What `quatgrasp report SWEEP_DIR` does: the runs table (or the sweep's rows as JSON) and the report.
+
+    The last line of stdout is the path of index.html (with `--json`, stdout holds only the JSON).
+    """
+    from rich.console import Console
+
+    sweep, index = write_sweep_report(sweep_dir, out, renderer)
+    if as_json:
+        json.dump({"name": sweep.name, "axes": sweep.axes, "rows": sweep.rows, "verdict": sweep.verdict},
+                  sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        Console(stderr=True).print(f"report: {index}", highlight=False)
+        return index
+    console = Console()
+    console.print(terminal_table(sweep))
+    if sweep.verdict is not None:
+        console.print(f"verdict of the last sweep: {sweep.verdict.get('message')}", highlight=False)
+    print(index)
+    return index
