@@ -53,9 +53,8 @@ def run_bamsoo(
         cells = parent.cell.split(split)
         chart = np.stack([cell.quaternion for cell in cells])
         world = objective.world_many(chart)
-        known = objective.lookup_many(world)
         inherited = center if center is not None and parent.real else None
-        candidates = [i for i in range(len(cells)) if i != inherited and known[i] is None]
+        known = objective.lookup_many(world)
         force = counts["since_evaluation"] >= max_nodes_per_evaluation
         mean, std = {}, {}
         for index, cell in enumerate(cells):
@@ -67,7 +66,7 @@ def run_bamsoo(
             if known[index] is not None:
                 yield Node(cell, known[index], True)
                 continue
-            remaining = [i for i in candidates if i >= index]
+            remaining = [i for i in range(index, len(cells)) if i != inherited and known[i] is None]
             if index not in mean:
                 predicted_mean, predicted_std = gp.predict(chart[remaining])
                 mean, std = dict(zip(remaining, predicted_mean)), dict(zip(remaining, predicted_std))
@@ -79,6 +78,8 @@ def run_bamsoo(
                 counts["since_evaluation"] = 0
                 force = False
                 mean, std = {}, {}
+                # a later sibling may be this rotation's antipode (the s3 domain's first split)
+                known[index + 1:] = objective.lookup_many(world[index + 1:])
                 yield Node(cell, value, True)
             else:
                 yield Node(cell, mean[index] - width * std[index], False)
