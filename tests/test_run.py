@@ -1,0 +1,217 @@
+"""`quatgrasp run`, `--resume` and `validate` end to end on a bundled goblet with tiny budgets."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from typer.testing import CliRunner
+
+from quatgrasp.cli import app
+from quatgrasp.experiment.log import EVALUATION_TOPIC, read_evaluations
+from quatgrasp.experiment.runner import new_run_dir
+from quatgrasp.quality import epsilon
+from quatgrasp.resources import model_path
+
+# Keys that measure time rather than the result: excluded when runs are compared.
+TIMING_KEYS = ("wall_time_s", "timings")
+
+
+@pytest.fixture
+def goblet_config(tmp_path: Path) -> Path:
+    """Two rim points of the bundled tall goblet, budget 6, the paper's fixed pose (approach 0)."""
+    path = tmp_path / "goblet.yaml"
+    path.write_text(f"name: goblet\nobject: {{mesh: {model_path('objects/goblet_tall.stl')}}}\n"
+                    "rim_points: {count: 2, seed: 0}\ngripper: {approach: 0.0}\noptimizer: {budget: 6}\n",
+                    encoding="utf-8")
+    return path
+
+
+def invoke(*args: str):
+    """Run the CLI in-process; returns click's result (stdout and stderr kept apart)."""
+    return CliRunner().invoke(app, list(args), catch_exceptions=False)
+
+
+def comparable(records: list[dict]) -> list[dict]:
+    """Records in (rim, iteration) order without their timings."""
+    ordered = sorted(records, key=lambda record: (record["rim_index"], record["iteration"]))
+    return [{key: value for key, value in record.items() if key not in TIMING_KEYS} for record in ordered]
+
+
+def test_run_logs_every_evaluation_readable_by_the_plain_reader(goblet_config: Path, tmp_path: Path) -> None:
+    result = invoke("run", str(goblet_config), "--out", str(tmp_path / "runs"), "--set", "optimizer.budget=20",
+                    "--jobs", "1")
+    assert result.exit_code == 0, result.stderr
+    run_dir = Path(result.stdout.strip().splitlines()[-1])
+    assert run_dir.parent == tmp_path / "runs"
+    assert {path.name for path in run_dir.iterdir()} == {"config.yaml", "evaluations.mcap", "summary.json"}
+    with open(run_dir / "evaluations.mcap", "rb") as stream:
+        records = [json.loads(message.data)
+                   for _, _, message in make_reader(stream).iter_messages(topics=[EVALUATION_TOPIC])]
+    for rim_index in (0, 1):
+        mine = [record for record in records if record["rim_index"] == rim_index]
+        assert [record["iteration"] for record in mine] == list(range(1, 21))
+    assert all("contacts" in record and len(record["quaternion"]) == 4 for record in records)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["complete"] is True
+    assert [row["evaluations"] for row in summary["rim_points"]] == [20, 20]
+    for row in summary["rim_points"]:
+        best = max((r for r in records if r["rim_index"] == row["rim_index"]), key=lambda r: r["objective"])
+        assert row["best_objective"] == best["objective"] and row["best_quaternion"] == best["quaternion"]
+
+
+def test_logged_contacts_recompute_the_logged_epsilon(goblet_config: Path, tmp_path: Path) -> None:
+    result = invoke("run", str(goblet_config), "--out", str(tmp_path), "--set", "optimizer.budget=20", "--jobs", "1")
+    records, complete = read_evaluations(Path(result.stdout.splitlines()[-1]) / "evaluations.mcap")
+    assert complete
+    touching = [record for record in records if record["contacts"]]
+    assert touching, "no evaluation touched the goblet"
+    for record in touching:
+        contacts = record["contacts"]
+        recomputed = epsilon(np.array([c["point"] for c in contacts]), np.array([c["normal"] for c in contacts]),
+                             np.array([c["mu"] for c in contacts]), np.array(record["center"]),
+                             record["torque_scale"], record["cone_edges"])
+        assert recomputed == pytest.approx(record["epsilon"], rel=1e-9, abs=1e-12)
+
+
+def test_bad_config_exits_2_names_the_field_and_writes_nothing(goblet_config: Path, tmp_path: Path) -> None:
+    out = tmp_path / "runs"
+    result = invoke("run", str(goblet_config), "--out", str(out), "--set", "optimizer.budget=-3",
+                    "--set", "gripper.prest=cyl")
+    assert result.exit_code == 2
+    assert "error: optimizer.budget: must be > 0" in result.stderr
+    assert "error: gripper.prest: unknown key" in result.stderr
+    assert "Traceback" not in result.output
+    assert not out.exists()
+
+
+def test_missing_mesh_or_bad_rim_point_names_it_before_any_folder(goblet_config: Path, tmp_path: Path) -> None:
+    out = tmp_path / "runs"
+    result = invoke("run", str(goblet_config), "--out", str(out), "--set", "object.mesh=no/such/cup.stl")
+    assert result.exit_code == 2 and "no/such/cup.stl" in result.stderr and "object.mesh" in result.stderr
+    result = invoke("run", str(goblet_config), "--out", str(out), "--set", "rim_points.points=[[1, 1, 1], [0, 0, 0.21]]")
+    assert result.exit_code == 2 and "rim_points.points" in result.stderr
+    result = invoke("run", str(goblet_config), "--out", str(out), "--set", "gripper.preset=fist")
+    assert result.exit_code == 2 and "fist" in result.stderr
+    assert not out.exists()
+
+
+def test_same_config_and_seed_give_the_same_records(goblet_config: Path, tmp_path: Path) -> None:
+    folders = []
+    for jobs in ("1", "2"):
+        result = invoke("run", str(goblet_config), "--out", str(tmp_path), "--jobs", jobs)
+        assert result.exit_code == 0, result.stderr
+        folders.append(Path(result.stdout.splitlines()[-1]))
+    first, second = (comparable(read_evaluations(folder / "evaluations.mcap")[0]) for folder in folders)
+    assert len(first) == 12 and first == second
+    assert folders[0] != folders[1]
+
+
+def test_run_folders_never_collide(tmp_path: Path) -> None:
+    folders = {new_run_dir(tmp_path, "same") for _ in range(50)}
+    assert len(folders) == 50 and all(folder.is_dir() for folder in folders)
+
+
+def _start_run(config: Path, out: Path, budget: int) -> subprocess.Popen:
+    """A real `quatgrasp run` in its own process (as a user starts it)."""
+    command = [sys.executable, "-m", "quatgrasp", "run", str(config), "--out", str(out), "--jobs", "1",
+               "--set", f"optimizer.budget={budget}"]
+    return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "CI": "1"})
+
+
+def _wait_for_records(out: Path, process: subprocess.Popen, at_least: int) -> Path:
+    """Poll the run's log until it holds `at_least` evaluations; returns the run folder."""
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        logs = list(out.glob("*/evaluations.mcap"))
+        if logs and len(read_evaluations(logs[0])[0]) >= at_least:
+            return logs[0].parent
+        assert process.poll() is None, process.communicate()
+        time.sleep(0.01)
+    raise AssertionError("the run wrote no evaluations in time")
+
+
+def test_killed_run_is_incomplete_and_resumes_to_the_uninterrupted_result(goblet_config: Path,
+                                                                           tmp_path: Path) -> None:
+    budget = 40
+    reference = invoke("run", str(goblet_config), "--out", str(tmp_path / "reference"), "--jobs", "1",
+                       "--set", f"optimizer.budget={budget}")
+    reference_dir = Path(reference.stdout.splitlines()[-1])
+    expected = comparable(read_evaluations(reference_dir / "evaluations.mcap")[0])
+
+    out = tmp_path / "killed"
+    process = _start_run(goblet_config, out, budget)
+    run_dir = _wait_for_records(out, process, at_least=10)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    salvaged, complete = read_evaluations(run_dir / "evaluations.mcap")
+    assert not complete and 10 <= len(salvaged) < 2 * budget
+    assert comparable(salvaged) == expected[: len(salvaged)]
+
+    result = invoke("run", "--resume", str(run_dir), "--jobs", "1")
+    assert result.exit_code == 0, result.stderr
+    assert Path(result.stdout.splitlines()[-1]) == run_dir
+    records, complete = read_evaluations(run_dir / "evaluations.mcap")
+    assert complete and comparable(records) == expected
+    assert not list(run_dir.glob("*.resuming"))
+    summary = json.loads((run_dir / "summary.json").read_text())
+    reference_summary = json.loads((reference_dir / "summary.json").read_text())
+    for row, reference_row in zip(summary["rim_points"], reference_summary["rim_points"], strict=True):
+        for key in ("best_quaternion", "best_objective", "best_epsilon", "status", "evaluations", "first_success"):
+            assert row[key] == reference_row[key]
+
+
+def test_ctrl_c_closes_the_log_and_exits_130(goblet_config: Path, tmp_path: Path) -> None:
+    out = tmp_path / "interrupted"
+    process = _start_run(goblet_config, out, budget=200)
+    run_dir = _wait_for_records(out, process, at_least=3)
+    process.send_signal(signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert stdout.strip().splitlines()[-1] == str(run_dir)
+    assert f"--resume {run_dir}" in stderr
+    with open(run_dir / "evaluations.mcap", "rb") as stream:  # finished: the seeking reader accepts it
+        assert make_reader(stream).get_summary() is not None
+    records, complete = read_evaluations(run_dir / "evaluations.mcap")
+    assert not complete and records
+    assert json.loads((run_dir / "summary.json").read_text())["complete"] is False
+
+
+def test_resume_refuses_a_log_from_another_setup(goblet_config: Path, tmp_path: Path) -> None:
+    result = invoke("run", str(goblet_config), "--out", str(tmp_path), "--jobs", "1")
+    run_dir = Path(result.stdout.splitlines()[-1])
+    config_text = (run_dir / "config.yaml").read_text()
+    (run_dir / "config.yaml").write_text(config_text.replace("seed: 0\n  options", "seed: 5\n  options", 1))
+    assert "seed: 5" in (run_dir / "config.yaml").read_text()
+    result = invoke("run", "--resume", str(run_dir), "--jobs", "1")
+    assert result.exit_code == 2
+    assert "cannot be resumed" in result.stderr
+
+
+def test_run_needs_exactly_one_of_config_and_resume(goblet_config: Path, tmp_path: Path) -> None:
+    assert invoke("run").exit_code == 2
+    result = invoke("run", str(goblet_config), "--resume", str(tmp_path))
+    assert result.exit_code == 2 and "exactly one" in result.stderr
+    result = invoke("run", "--resume", str(tmp_path))
+    assert result.exit_code == 2 and "not a run folder" in result.stderr
+
+
+def test_validate_prints_rim_points_and_writes_a_preview(goblet_config: Path, tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    result = invoke("validate", str(goblet_config))
+    assert result.exit_code == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert sum(line.startswith("rim ") for line in lines) == 2
+    preview = tmp_path / "runs" / "validate-goblet.png"
+    assert lines[-1] == str(Path("runs") / "validate-goblet.png")
+    assert preview.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
