@@ -286,3 +286,43 @@ def test_cylinder_triangles_lie_on_the_cylinder(radius: float, half_length: floa
 def test_write_run_report_is_reusable_for_other_folders(complete_run: Path, tmp_path: Path) -> None:
     index = write_run_report(load_run(complete_run), tmp_path / "elsewhere", renderer="matplotlib")
     assert index == tmp_path / "elsewhere" / "index.html" and index.is_file()
+
+
+@pytest.fixture(scope="module")
+def real_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real tiny run of the bundled goblet: 2 rim points, 5 evaluations each, through `quatgrasp run`."""
+    from quatgrasp.objects import bundled_object
+
+    folder = tmp_path_factory.mktemp("real")
+    config = folder / "tiny.yaml"
+    config.write_text(yaml.safe_dump({"name": "tiny", "object": {"mesh": str(bundled_object("goblet_tall"))},
+                                      "rim_points": {"count": 2}, "optimizer": {"budget": 5}}))
+    result = CliRunner().invoke(app, ["run", str(config), "--out", str(folder / "runs"), "--jobs", "1"])
+    assert result.exit_code == 0, result.output
+    return Path(result.stdout.strip().splitlines()[-1])
+
+
+def test_real_run_report_renders_every_best_grasp(real_run: Path) -> None:
+    result = invoke(str(real_run))
+    assert result.exit_code == 0, result.output
+    page = (real_run / "report" / "index.html").read_text()
+    assert len(embedded_pngs(page)) == 3 + 2 + 1  # plots, one grasp per rim point, the overview
+    statuses = {row["status"] for row in json.loads((real_run / "summary.json").read_text())["rim_points"]}
+    for status in statuses:
+        assert status in result.stdout and status in page
+    grasp = np.asarray(Image.open(real_run / "report" / "grasp_rim0.png").convert("RGB"))
+    assert grasp.std() > 10  # a picture, not a blank frame
+
+
+def test_real_run_killed_is_reported_incomplete(real_run: Path, tmp_path: Path) -> None:
+    killed = tmp_path / "killed"
+    killed.mkdir()
+    (killed / "config.yaml").write_bytes((real_run / "config.yaml").read_bytes())
+    log = (real_run / "evaluations.mcap").read_bytes()
+    (killed / "evaluations.mcap").write_bytes(log[: len(log) // 2])
+    result = invoke(str(killed), "--renderer", "matplotlib")
+    assert result.exit_code == 0, result.output
+    assert "INCOMPLETE" in result.stdout
+    run = load_run(killed)
+    assert 0 < len(run.records) < 10 and not run.complete
+    assert "INCOMPLETE run" in (killed / "report" / "index.html").read_text()

@@ -7,13 +7,16 @@ where no GL context can be made, by matplotlib.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from quatgrasp.errors import InputError
+from quatgrasp.geometry.s3 import quat_conjugate, quat_multiply, quat_to_matrix
 from quatgrasp.report.data import CONFIG_FILE, RunData
 from quatgrasp.report.html import Picture
 from quatgrasp.report.render import (
@@ -75,7 +78,8 @@ class BestGrasps:
     model: Any
     object_body: int
     chosen: list[tuple[int, dict[str, Any]]]
-    scenes: dict[int, GraspScene]
+    scenes: dict[int, GraspScene]  # as simulated
+    anchored: dict[int, GraspScene]  # moved so the object is at its rest pose (one frame for all)
     views: dict[int, View]
     overall: View
 
@@ -93,6 +97,26 @@ def _world_contacts(contacts: Sequence[dict[str, Any]], position: np.ndarray, ro
             for c in contacts]
 
 
+def anchored_to_rest(model: mujoco.MjModel, data: mujoco.MjData, object_qpos: int, hand_qpos: int,
+                     rest_pose: np.ndarray) -> mujoco.MjData:
+    """A copy of a state with object and hand moved together so the object sits at its rest pose.
+
+    The closing fingers may drag a light object far from where it stood; moved back, every grasp shows
+    the hand where it holds the object, in one common object frame: the overview can then draw the object
+    once with every hand (the paper's Figure 2). Finger joints are untouched.
+    """
+    anchored = copy.copy(data)
+    object_pos, object_quat = data.qpos[object_qpos:object_qpos + 3], data.qpos[object_qpos + 3:object_qpos + 7]
+    rest_pos, rest_quat = rest_pose[:3], rest_pose[3:]
+    to_rest = quat_multiply(rest_quat, quat_conjugate(object_quat))
+    hand_pos, hand_quat = data.qpos[hand_qpos:hand_qpos + 3], data.qpos[hand_qpos + 3:hand_qpos + 7]
+    anchored.qpos[hand_qpos:hand_qpos + 3] = quat_to_matrix(to_rest) @ (hand_pos - object_pos) + rest_pos
+    anchored.qpos[hand_qpos + 3:hand_qpos + 7] = quat_multiply(to_rest, hand_quat)
+    anchored.qpos[object_qpos:object_qpos + 7] = rest_pose
+    mujoco.mj_kinematics(model, anchored)
+    return anchored
+
+
 def simulate_best_grasps(run: RunData) -> BestGrasps | None:
     """Re-simulate each rim point's best orientation up to the closed fingers; None when nothing is logged.
 
@@ -107,26 +131,32 @@ def simulate_best_grasps(run: RunData) -> BestGrasps | None:
     if not chosen:
         return None
     simulator = build_simulator(load_config(run.run_dir / CONFIG_FILE).resolved())
-    object_body, hand_body = simulator.index.object_body, simulator.index.hand_body
+    model, index = simulator.model, simulator.index
+    points = {i: np.asarray(r.get("rim_point") or run.rim_summary(i)["point"], dtype=float) for i, r in chosen}
+    first_index, first_record = chosen[0]
+    initial = simulator.final_state(points[first_index], np.asarray(first_record["quaternion"]), stage="initial")
+    rest_pose = initial.qpos[index.object_qpos:index.object_qpos + 7].copy()
     scenes: dict[int, GraspScene] = {}
+    anchored: dict[int, GraspScene] = {}
     views: dict[int, View] = {}
-    frame_points = []
+    hands = []
     for rim_index, record in chosen:
-        point = np.asarray(record.get("rim_point") or run.rim_summary(rim_index)["point"], dtype=float)
-        data = simulator.final_state(point, np.asarray(record["quaternion"], dtype=float), stage="closed")
-        position, rotation = data.xpos[object_body].copy(), data.xmat[object_body].reshape(3, 3).copy()
-        scenes[rim_index] = GraspScene(simulator.model, data, _world_contacts(record.get("contacts") or [],
-                                                                              position, rotation))
-        hand = data.xpos[hand_body].copy()
+        data = simulator.final_state(points[rim_index], np.asarray(record["quaternion"], dtype=float), stage="closed")
+        contacts = record.get("contacts") or []
+        position, rotation = data.xpos[index.object_body].copy(), data.xmat[index.object_body].reshape(3, 3).copy()
+        scenes[rim_index] = GraspScene(model, data, _world_contacts(contacts, position, rotation))
+        hand = data.xpos[index.hand_body].copy()
         center = rotation @ np.asarray(simulator.obj.center_of_mass, dtype=float) + position
-        side_axis = data.xmat[hand_body].reshape(3, 3)[:, 0]
-        views[rim_index] = grasp_view(rotation @ point + position, hand, side_axis, center)
-        frame_points += [hand, rotation @ point + position]
-    first = scenes[chosen[0][0]].data
-    position, rotation = first.xpos[object_body], first.xmat[object_body].reshape(3, 3)
-    bounds = np.asarray(simulator.obj.mesh.bounds) @ rotation.T + position
-    overall = overview_view(np.vstack([bounds, *frame_points]))
-    return BestGrasps(simulator.obj, simulator.model, object_body, chosen, scenes, views, overall)
+        side_axis = data.xmat[index.hand_body].reshape(3, 3)[:, 0]
+        views[rim_index] = grasp_view(rotation @ points[rim_index] + position, hand, side_axis, center)
+        at_rest = anchored_to_rest(model, data, index.object_qpos, index.hand_qpos, rest_pose)
+        rest_position, rest_rotation = at_rest.xpos[index.object_body], at_rest.xmat[index.object_body].reshape(3, 3)
+        anchored[rim_index] = GraspScene(model, at_rest, _world_contacts(contacts, rest_position, rest_rotation))
+        hands.append(at_rest.xpos[index.hand_body].copy())
+    rest_rotation = quat_to_matrix(rest_pose[3:])
+    bounds = np.asarray(simulator.obj.mesh.bounds) @ rest_rotation.T + rest_pose[:3]
+    overall = overview_view(np.vstack([bounds, *hands]))
+    return BestGrasps(simulator.obj, model, index.object_body, chosen, scenes, anchored, views, overall)
 
 
 def render_grasp_pictures(run: RunData, best: BestGrasps, renderer: str = "auto") -> GraspPictures:
@@ -162,11 +192,12 @@ def _draw_mujoco(gl: MujocoRenderer, best: BestGrasps, run: RunData, pictures: G
         rgb, _ = gl.render(best.scenes[rim_index], best.views[rim_index])
         pictures.grasps[rim_index] = Picture(png_bytes(rgb),
                                              _caption(rim_index, run.rim_summary(rim_index), record))
-        rgb, depth = gl.render(best.scenes[rim_index], best.overall)
+        rgb, depth = gl.render(best.anchored[rim_index], best.overall)
         overview_images.append(rgb)
         overview_depths.append(depth)
     pictures.overview = Picture(png_bytes(composite_by_depth(overview_images, overview_depths)),
-                                f"The object with the best grasp of all {len(best.chosen)} rim points (MuJoCo).")
+                                f"The object with the best grasp of all {len(best.chosen)} rim points, each hand where "
+                                f"it holds the object once the fingers closed (object at its rest pose; MuJoCo).")
 
 
 def _draw_matplotlib(best: BestGrasps, run: RunData, pictures: GraspPictures) -> None:
@@ -177,8 +208,9 @@ def _draw_matplotlib(best: BestGrasps, run: RunData, pictures: GraspPictures) ->
         triangles = object_triangles(vertices, faces, best.scenes[rim_index].data, best.object_body)
         image = render_matplotlib([best.scenes[rim_index]], triangles, best.views[rim_index], *IMAGE_SIZE)
         pictures.grasps[rim_index] = Picture(png_bytes(image), _caption(rim_index, run.rim_summary(rim_index), record))
-    first = best.scenes[best.chosen[0][0]].data
-    image = render_matplotlib(list(best.scenes.values()), object_triangles(vertices, faces, first, best.object_body),
+    at_rest = best.anchored[best.chosen[0][0]].data
+    image = render_matplotlib(list(best.anchored.values()), object_triangles(vertices, faces, at_rest, best.object_body),
                               best.overall, *IMAGE_SIZE)
-    pictures.overview = Picture(png_bytes(image), f"The object with the best grasp of all {len(best.chosen)} rim points "
-                                                  f"(matplotlib: hand geoms, contacts in red).")
+    pictures.overview = Picture(png_bytes(image), f"The object with the best grasp of all {len(best.chosen)} rim "
+                                                  f"points, each hand where it holds the object (object at its rest "
+                                                  f"pose; matplotlib: hand geoms, contacts in red).")

@@ -75,7 +75,7 @@ def orientation_plot(run: RunData) -> bytes:
     indices = [i for i in run.rim_indices if run.rim_records(i)] or run.rim_indices[:1]
     columns = min(3, len(indices))
     rows = int(np.ceil(len(indices) / columns))
-    figure = Figure(figsize=(4.6 * columns, 2.9 * rows + 0.6))
+    figure = Figure(figsize=(4.6 * columns, 2.6 * rows + 0.9), layout="constrained")
     objectives = np.array([float(r["objective"]) for r in run.records]) if run.records else np.zeros(1)
     low, high = float(objectives.min()), float(objectives.max())
     scatter = None
@@ -99,7 +99,7 @@ def orientation_plot(run: RunData) -> bytes:
         best = int(np.argmax(values))
         axes.plot(longitude[best], latitude[best], "*", color="#d81b60", markersize=13, markeredgecolor="white")
     if scatter is not None:
-        colorbar = figure.colorbar(scatter, ax=figure.axes, orientation="horizontal", fraction=0.05, pad=0.08)
+        colorbar = figure.colorbar(scatter, ax=figure.axes, orientation="horizontal", fraction=0.06, aspect=40)
         colorbar.set_label("objective")
     figure.suptitle("Evaluated orientations: palm normal (approach direction) in the object frame", fontsize=10)
     return figure_png(figure)
@@ -135,5 +135,5 @@ def status_plot(run: RunData) -> bytes:
     axes.set_xlabel("evaluations")
     axes.set_title("Outcome of every evaluation, per rim point")
     if statuses:
-        axes.legend(fontsize=8, ncols=3, loc="upper center", bbox_to_anchor=(0.5, -0.25 - 0.02 * len(indices)))
+        axes.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
     return figure_png(figure)

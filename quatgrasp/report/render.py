@@ -22,8 +22,8 @@ from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 from PIL import Image
 
 CONTACT_RGBA = np.array([0.9, 0.1, 0.1, 1.0], dtype=np.float32)
-NORMAL_LENGTH = 0.02  # m, the drawn length of a contact's inward normal
-CONTACT_RADIUS = 0.003  # m
+NORMAL_LENGTH = 0.03  # m, the drawn length of a contact's inward normal
+CONTACT_RADIUS = 0.004  # m
 HAND_REACH = 0.25  # m, flange to fingertip of the SDH with fingers open: what a view must keep in frame
 VISIBLE_GROUPS_MAX = 2  # MuJoCo's default MjvOption shows geom groups 0, 1 and 2
 FALLBACK_OBJECT_FACES = 4000  # matplotlib sorts polygons on the CPU: keep the object mesh this coarse
@@ -250,7 +250,7 @@ def render_matplotlib(
     view: View,
     width: int = 640,
     height: int = 480,
-    object_rgb: Sequence[float] = (0.78, 0.8, 0.85),
+    object_rgb: Sequence[float] = (0.85, 0.74, 0.5),
 ) -> np.ndarray:
     """RGB image of the object, every scene's hand geoms, contact points and inward normals, from `view`.
 
@@ -277,7 +277,7 @@ def render_matplotlib(
         segments = np.stack([tips - NORMAL_LENGTH * normals, tips], axis=1)
         axes.add_collection3d(Line3DCollection(segments, colors=[tuple(CONTACT_RGBA)], linewidths=1.5))
         axes.scatter(*tips.T, color=tuple(CONTACT_RGBA), s=14, depthshade=False)
-    half = 0.42 * view.distance
+    half = 0.3 * view.distance  # matplotlib's projection shows about this much around the centre
     for set_limits, centre in zip((axes.set_xlim, axes.set_ylim, axes.set_zlim), view.lookat):
         set_limits(centre - half, centre + half)
     axes.set_box_aspect((1, 1, 1))
