@@ -13,6 +13,14 @@ presets:
             finger2_proximal: -1.048, finger2_distal: 0.174, finger3_proximal: -1.048, finger3_distal: 0.174}
     close: {thumb_proximal: -1.571, thumb_distal: -1.571, knuckle: 1.571,
             finger2_proximal: 0.35, finger2_distal: 0.50, finger3_proximal: 0.35, finger3_distal: 0.50}
+  # RobWork's narrower-opening PAR variant (open at (-0.296, 0.240)): pinches rims instead of wrapping
+  # whole bowls, and closes in half the time. Same closing target and TCP as par.
+  par_narrow:
+    tcp_site: tcp_par
+    open:  {thumb_proximal: -1.571, thumb_distal: -1.571, knuckle: 1.571,
+            finger2_proximal: -0.296, finger2_distal: 0.240, finger3_proximal: -0.296, finger3_distal: 0.240}
+    close: {thumb_proximal: -1.571, thumb_distal: -1.571, knuckle: 1.571,
+            finger2_proximal: 0.35, finger2_distal: 0.50, finger3_proximal: 0.35, finger3_distal: 0.50}
   cyl:
     tcp_site: tcp_cyl
     open:  {thumb_proximal: -1.048, thumb_distal: 0.174, knuckle: 0.0,

@@ -58,12 +58,12 @@ class SimSettings:
     rest_velocity: float = 0.1  # finger joints below this (rad/s or m/s) ...
     object_rest_speed: float = 0.02  # ... and the object below this (m/s): the close has settled
     lift_height: float = 0.10  # RobWork's lift
-    lift_time: float = 0.3  # smooth ramp of the lift (s)
-    hold_time: float = 0.1  # held at the top before the slip test (s)
+    lift_time: float = 0.2  # smooth ramp of the lift (s): peak 1.5 g
+    hold_time: float = 0.05  # held at the top before the slip test (s)
     slip_threshold: float = 0.01  # object motion relative to the hand during lift that still counts as held
     rim_radius: float | None = 0.04  # a success is local when every contact lies this close to the rim point
     cone_edges: int = 8
-    contact_merge_tol: float = 0.002  # near-duplicate contacts merged before the hull (m)
+    contact_merge_tol: float = 0.005  # contacts closer than this (same side) merged before the hull (m)
     impratio: float = 10.0
     weld_timeconst: float = 0.01  # stiffness of the hand-to-target weld (s)
     far_distance: float = 1.0  # object further than this from its start: simulation_failure
@@ -106,7 +106,7 @@ class GraspResult:
     status: str
     objective: float
     epsilon: float
-    volume: float
+    volume: float  # GWS hull volume, computed for successes only (NaN otherwise)
     contacts: list[Contact]
     center: np.ndarray
     torque_scale: float
@@ -335,7 +335,7 @@ class GraspSimulator:
         settings, model, data, idx = self.settings, self.model, self.data, self.index
         rim, quat, flange = self._pose(rim_point, q)
         timing = {"precheck_s": 0.0, "step_s": 0.0, "hull_s": 0.0}
-        state: dict = {"penetration": 0.0, "miss_distance": 0.0, "slip": 0.0, "epsilon": 0.0, "volume": 0.0,
+        state: dict = {"penetration": 0.0, "miss_distance": 0.0, "slip": 0.0, "epsilon": 0.0, "volume": float("nan"),
                        "rim_distance": float("nan"), "rim_local": False, "message": "",
                        "contacts": (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))}
         captured: list[mujoco.MjData] = []
@@ -448,7 +448,6 @@ class GraspSimulator:
         points, normals, mu = merge_contacts(points, normals, mu, settings.contact_merge_tol)
         state["contacts"] = (points, normals, mu)
         state["epsilon"] = gws_epsilon(points, normals, mu, self._center, self._torque_scale, settings.cone_edges)
-        state["volume"] = gws_volume(points, normals, mu, self._center, self._torque_scale, settings.cone_edges)
         timing["hull_s"] = time.perf_counter() - tic
         # rim locality in the object's rest frame: where on the object the fingers closed
         state["rim_distance"] = float(np.linalg.norm(points - rim, axis=1).max())
@@ -477,7 +476,13 @@ class GraspSimulator:
         if self._hand_contacts(idx.is_object_geom).size == 0:
             return "object_dropped"
         state["slip"] = float(np.linalg.norm(self._object_in_hand() - relative_before))
-        return "success" if state["slip"] <= settings.slip_threshold else "object_slipped"
+        if state["slip"] > settings.slip_threshold:
+            return "object_slipped"
+        # a second 6-D hull costs as much as epsilon's: the volume is computed for the grasps that held
+        tic = time.perf_counter()
+        state["volume"] = gws_volume(points, normals, mu, self._center, self._torque_scale, settings.cone_edges)
+        timing["hull_s"] += time.perf_counter() - tic
+        return "success"
 
     def _object_in_hand(self) -> np.ndarray:
         """The object's centre of mass in the hand (flange) frame."""
