@@ -13,9 +13,12 @@ import os
 import queue
 import secrets
 import signal
+import sys
+import threading
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -35,6 +38,8 @@ LOG_FILE = "evaluations.mcap"
 RESUME_SUFFIX = ".resuming"
 # How long the parent waits on the record queue before checking on its workers (seconds).
 POLL_INTERVAL_S = 0.05
+# prctl option: the signal a Linux process receives when its parent dies (<linux/prctl.h>).
+PR_SET_PDEATHSIG = 1
 
 __all__ = ["CONFIG_FILE", "LOG_FILE", "Prepared", "RunInterrupted", "RunProgress", "build_simulator", "new_run_dir", "prepare",
            "resume_run", "run_experiment"]
@@ -106,10 +111,31 @@ _worker_queue: Any = None
 
 
 def _start_worker(records: Any) -> None:
-    """Pool initializer: keep the record queue; leave Ctrl-C to the parent, which closes the log."""
+    """Pool initializer: keep the record queue; leave Ctrl-C to the parent; die with the parent (Linux).
+
+    Without the parent-death signal a worker outlives a `kill -9` of the parent and simulates on for
+    nobody; the parent alone writes the log, so nothing is lost by stopping it.
+    """
     global _worker_queue
     _worker_queue = records
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+@contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """Ignore Ctrl-C while worker processes are spawned, so they inherit the ignore from birth."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _run_in_worker(task: RimTask) -> RimOutcome:
@@ -135,7 +161,9 @@ def _execute(tasks: Sequence[RimTask], log: EvaluationLog, jobs: int, progress: 
 
     context = multiprocessing.get_context("spawn")
     records = context.Queue()
-    with context.Pool(min(jobs, len(tasks)), initializer=_start_worker, initargs=(records,)) as pool:
+    with _sigint_ignored():
+        pool = context.Pool(min(jobs, len(tasks)), initializer=_start_worker, initargs=(records,))
+    with pool:
         running = {task.rim_index: (task, pool.apply_async(_run_in_worker, (task,))) for task in tasks}
         outcomes: dict[int, RimOutcome] = {}
         received: Counter[int] = Counter()
