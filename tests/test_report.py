@@ -326,3 +326,11 @@ def test_real_run_killed_is_reported_incomplete(real_run: Path, tmp_path: Path) 
     run = load_run(killed)
     assert 0 < len(run.records) < 10 and not run.complete
     assert "INCOMPLETE run" in (killed / "report" / "index.html").read_text()
+
+
+def test_composite_keeps_every_shadow_on_a_shared_surface() -> None:
+    lit, shadowed_left, shadowed_right = (np.full((1, 2, 3), 200, np.uint8) for _ in range(3))
+    shadowed_left[0, 0], shadowed_right[0, 1] = 50, 60
+    table = np.ones((1, 2))
+    merged = composite_by_depth([lit, shadowed_left, shadowed_right], [table, table, table])
+    np.testing.assert_array_equal(merged[0, :, 0], [50, 60])

@@ -84,7 +84,7 @@ def overview_view(points: np.ndarray, fovy_degrees: float = 45.0) -> View:
     points = np.asarray(points, dtype=float).reshape(-1, 3)
     low, high = points.min(axis=0), points.max(axis=0)
     radius = 0.5 * float(np.linalg.norm(high - low))
-    distance = 1.15 * radius / np.tan(np.radians(fovy_degrees) / 2) + 0.05
+    distance = radius / np.tan(np.radians(fovy_degrees) / 2) + 0.05
     return View(tuple(0.5 * (low + high)), distance, 135.0, -35.0)
 
 
@@ -153,12 +153,19 @@ class MujocoRenderer:
         return rgb, depth
 
 
-def composite_by_depth(images: Sequence[np.ndarray], depths: Sequence[np.ndarray]) -> np.ndarray:
-    """Merge renderings of the same view: each pixel from the image whose surface is nearest there."""
+def composite_by_depth(images: Sequence[np.ndarray], depths: Sequence[np.ndarray],
+                       tolerance: float = 1e-4) -> np.ndarray:
+    """Merge renderings of one view: each pixel from the image whose surface is nearest there.
+
+    Where several images see the same surface (the table, the object at rest: depths within `tolerance`
+    metres) the darkest of them is kept, so every hand's shadow shows, not only the first one's.
+    """
     stacked_depth = np.stack(depths)
-    nearest = np.argmin(stacked_depth, axis=0)
     stacked = np.stack(images)
-    return np.take_along_axis(stacked, nearest[None, :, :, None], axis=0)[0]
+    same_surface = stacked_depth <= stacked_depth.min(axis=0) + tolerance
+    candidates = np.where(same_surface[..., None], stacked, np.iinfo(stacked.dtype).max)
+    darkest = np.argmin(candidates.astype(np.int32).sum(axis=-1), axis=0)
+    return np.take_along_axis(stacked, darkest[None, :, :, None], axis=0)[0]
 
 
 def _unit_sphere_grid(count: int = 12) -> tuple[np.ndarray, np.ndarray]:
