@@ -42,7 +42,7 @@ def print_table(rows: list[dict[str, Any]], budgets: list[int]) -> None:
     largest = max(budgets)
     table = Table(title="median simple regret f* - f+ (basin: share of runs above every other local maximum)")
     for column in ["function", "variant", *[f"regret@{b}" for b in budgets], f"basin@{largest}",
-                   f"overhead ms/eval@{largest}", "runs"]:
+                   f"overhead ms/eval@{largest}", "cpu ms/eval", "runs"]:
         table.add_column(column, justify="left" if column in ("function", "variant") else "right")
     index = {(r["function"], r["variant"], r["budget"]): r for r in rows}
     keys = sorted({(r["function"], r["variant"]) for r in rows},
@@ -50,7 +50,8 @@ def print_table(rows: list[dict[str, Any]], budgets: list[int]) -> None:
     for function, variant in keys:
         last = index[(function, variant, largest)]
         table.add_row(function, variant, *[f"{index[(function, variant, b)]['median_regret']:.1e}" for b in budgets],
-                      f"{last['basin_rate']:.0%}", f"{1e3 * last['overhead_s_per_eval']:.3f}", str(last["runs"]))
+                      f"{last['basin_rate']:.0%}", f"{1e3 * last['overhead_s_per_eval']:.3f}",
+                      f"{1e3 * last['overhead_cpu_s_per_eval']:.3f}", str(last["runs"]))
     Console(width=max(Console().width, 150)).print(table)
 
 
@@ -85,7 +86,8 @@ def bench_command(
     growth = overhead_scaling(scaling_budgets)
     print_table(rows, sorted(chosen_budgets))
     for row in growth:
-        typer.echo(f"bamsoo overhead at budget {row['budget']}: {1e3 * row['overhead_s_per_eval']:.3f} ms/eval")
+        typer.echo(f"bamsoo overhead at budget {row['budget']}: {1e3 * row['overhead_s_per_eval']:.3f} ms/eval wall, "
+                   f"{1e3 * row['overhead_cpu_s_per_eval']:.3f} ms/eval cpu")
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "summary.csv", "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))

@@ -9,7 +9,7 @@ beat to be in the global basin), are known to ~1e-12.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 from scipy.optimize import minimize
@@ -48,6 +48,10 @@ class BumpFunction:
     def __call__(self, q: np.ndarray) -> float:
         return float(self.heights @ np.exp(self.kappas * (np.square(self.centres @ q) - 1.0)))
 
+    def values(self, q: np.ndarray) -> np.ndarray:
+        """f at many rotations (..., 4) at once."""
+        return np.exp(self.kappas * (np.square(np.asarray(q) @ self.centres.T) - 1.0)) @ self.heights
+
     @cached_property
     def local_maxima(self) -> tuple[np.ndarray, np.ndarray]:
         """Distinct local maxima (values descending, rotations): BFGS climbs from every bump centre."""
@@ -83,6 +87,7 @@ class BumpFunction:
         return float(values[1]) if len(values) > 1 else -np.inf
 
 
+@lru_cache(maxsize=64)
 def make_function(name: str, instance: int = 0) -> BumpFunction:
     """Instance `instance` of the test function `name` (bump centres and heights drawn from it)."""
     if name not in FUNCTIONS:

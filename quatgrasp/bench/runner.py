@@ -2,7 +2,8 @@
 
 One run = (function, instance = seed, variant) at the largest budget; the results at smaller budgets are
 read off its history prefix, which is exactly what a run with that budget does (the budget only stops
-each method, it never steers it). Overhead is wall time outside f, per evaluation, up to each budget.
+each method, it never steers it). Overhead is time outside f per evaluation up to each budget, as wall
+time and as this process's CPU time (the fairer figure on a machine shared with other work).
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ class RunResult:
     regret: tuple[float, ...]
     basin_found: tuple[bool, ...]
     overhead_s: tuple[float, ...]
+    overhead_cpu_s: tuple[float, ...]
     best_angle_error: float
     evaluations: int
 
@@ -65,27 +67,30 @@ def run_one(function_name: str, variant: str, seed: int, budgets: tuple[int, ...
     """One optimiser run on instance `seed` of the function, with optimiser seed `seed`."""
     function = make_function(function_name, seed)
     method, options = VARIANTS[variant]
-    f_time = [0.0]
-    marks: list[tuple[float, float]] = []  # (wall clock at each evaluation's callback, f time so far)
+    in_f = np.zeros(2)  # wall, cpu seconds spent inside f
+    marks: list[np.ndarray] = []  # at each evaluation's callback: (wall, cpu) since start minus time in f
+
+    def clocks() -> np.ndarray:
+        return np.array([time.perf_counter(), time.process_time()])
 
     def timed(q: np.ndarray) -> float:
-        start = time.perf_counter()
+        before = clocks()
         value = function(q)
-        f_time[0] += time.perf_counter() - start
+        in_f[:] += clocks() - before
         return value
 
-    start = time.perf_counter()
+    start = clocks()
     result = maximize(timed, method, max(budgets), seed,
-                      callback=lambda _: marks.append((time.perf_counter(), f_time[0])), **options)
+                      callback=lambda _: marks.append(clocks() - start - in_f), **options)
     values = np.maximum.accumulate([e.value for e in result.history])
     regrets, basins, overheads = [], [], []
     for budget in budgets:
         last = min(budget, len(values)) - 1
         regrets.append(max(function.maximum - float(values[last]), 0.0))
         basins.append(bool(values[last] > function.basin_threshold))
-        wall, in_f = marks[last]
-        overheads.append((wall - start - in_f) / (last + 1))
-    return RunResult(function_name, variant, seed, budgets, tuple(regrets), tuple(basins), tuple(overheads),
+        overheads.append(marks[last] / (last + 1))
+    return RunResult(function_name, variant, seed, budgets, tuple(regrets), tuple(basins),
+                     tuple(float(o[0]) for o in overheads), tuple(float(o[1]) for o in overheads),
                      float(rotation_angle(result.best_quaternion, function.maximizer)), len(result.history))
 
 
@@ -106,14 +111,12 @@ def run_benchmark(
 
 def summarise(runs: list[RunResult]) -> list[dict[str, Any]]:
     """Rows (function, variant, budget): median / quartile regret, basin rate, median overhead."""
-    groups: dict[tuple[str, str, int], list[tuple[float, bool, float]]] = {}
+    groups: dict[tuple[str, str, int], list[tuple[float, bool, float, float]]] = {}
     for run in runs:
-        for budget, regret, basin, overhead in zip(run.budgets, run.regret, run.basin_found, run.overhead_s):
-            groups.setdefault((run.function, run.variant, budget), []).append((regret, basin, overhead))
-    for run in runs:  # the smooth functions together: the issue's claims are about them
-        if run.function in SMOOTH_FUNCTIONS:
-            for budget, regret, basin, overhead in zip(run.budgets, run.regret, run.basin_found, run.overhead_s):
-                groups.setdefault(("smooth", run.variant, budget), []).append((regret, basin, overhead))
+        names = [run.function, "smooth"] if run.function in SMOOTH_FUNCTIONS else [run.function]
+        for entry in zip(run.budgets, run.regret, run.basin_found, run.overhead_s, run.overhead_cpu_s):
+            for name in names:  # the smooth functions also pooled: the issue's claims are about them
+                groups.setdefault((name, run.variant, entry[0]), []).append(entry[1:])
     rows = []
     for (function, variant, budget), entries in groups.items():
         regrets = np.array([e[0] for e in entries])
@@ -127,6 +130,7 @@ def summarise(runs: list[RunResult]) -> list[dict[str, Any]]:
             "q75_regret": float(np.quantile(regrets, 0.75)),
             "basin_rate": float(np.mean([e[1] for e in entries])),
             "overhead_s_per_eval": float(np.median([e[2] for e in entries])),
+            "overhead_cpu_s_per_eval": float(np.median([e[3] for e in entries])),
         })
     return rows
 
@@ -136,5 +140,6 @@ def overhead_scaling(budgets: list[int], function_name: str = "bumps3") -> list[
     rows = []
     for budget in budgets:
         run = run_one(function_name, "bamsoo/so3/longest/quat", 0, (budget,))
-        rows.append({"budget": budget, "overhead_s_per_eval": run.overhead_s[0], "regret": run.regret[0]})
+        rows.append({"budget": budget, "overhead_s_per_eval": run.overhead_s[0],
+                     "overhead_cpu_s_per_eval": run.overhead_cpu_s[0], "regret": run.regret[0]})
     return rows
