@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import socket
+import urllib.parse
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -120,6 +122,7 @@ class DaskExecutor:
             ) from error
         self.address = address
         self.retries = retries
+        _check_reachable(address, connect_timeout_s)
         try:
             self._client = Client(address, timeout=connect_timeout_s, set_as_default=False)
         except (OSError, TimeoutError, ValueError) as error:
@@ -151,6 +154,22 @@ class DaskExecutor:
 
     def __exit__(self, kind: type[BaseException] | None, *exc: object) -> None:
         self.close(interrupted=kind is not None)
+
+
+def _check_reachable(address: str, timeout_s: float) -> None:
+    """Fail at once (rather than after Dask's connect retries) when a tcp:// scheduler refuses connections."""
+    parsed = urllib.parse.urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        host, port = parsed.hostname, parsed.port
+    except ValueError as error:
+        raise InputError(f"--scheduler {address}: not an address like tcp://HOST:PORT ({error})") from error
+    if parsed.scheme != "tcp" or not host or not port:
+        return
+    try:
+        socket.create_connection((host, port), timeout=timeout_s).close()
+    except OSError as error:
+        reason = error.strerror or type(error).__name__
+        raise InputError(f"--scheduler {address}: cannot reach the Dask scheduler ({reason})") from error
 
 
 def make_executor(jobs: int | None = None, scheduler: str | None = None,

@@ -72,10 +72,18 @@ class SweepSpec:
         return ([BASE_AXIS] if len(self.bases) > 1 else []) + list(self.matrix)
 
 
+def _reads_back(text: str) -> bool:
+    """Whether plain `text` parses as YAML to the same string (so it needs no quotes)."""
+    try:
+        return "\n" not in text and yaml.safe_load(text) == text
+    except yaml.YAMLError:
+        return False
+
+
 def format_override(key: str, value: Any) -> str:
     """`key=value` with the value written so the config's YAML override parser reads back exactly `value`."""
     if isinstance(value, str):
-        text = value if yaml.safe_load(value) == value and "\n" not in value else yaml.safe_dump(value).strip()
+        text = value if _reads_back(value) else yaml.safe_dump(value, width=10_000).strip()
     else:
         text = yaml.safe_dump(value, default_flow_style=True, width=10_000).strip()
     text = text.removesuffix("\n...").removesuffix("...").strip()

@@ -1,0 +1,47 @@
+"""Helpers shared by the sweep tests: tiny sweep files on the bundled goblet and a CLI runner."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+from typer.testing import CliRunner
+
+from quatgrasp.cli import app
+from quatgrasp.resources import model_path
+
+
+def write_base_config(folder: Path, budget: int = 4, rim_count: int = 2) -> Path:
+    """A base config on the bundled goblet (its convex parts ship precomputed): tiny budget, no approach."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "base.yaml"
+    path.write_text(yaml.safe_dump({
+        "name": "tiny",
+        "object": {"mesh": str(model_path("objects/goblet_tall.stl"))},
+        "rim_points": {"count": rim_count, "seed": 0},
+        "gripper": {"model": "sdh", "preset": "par", "approach": 0.0},
+        "optimizer": {"method": "random", "budget": budget, "seed": 0},
+    }), encoding="utf-8")
+    return path
+
+
+def write_sweep(folder: Path, matrix: dict, settings: dict | None = None, name: str = "tiny",
+                base: str = "base.yaml") -> Path:
+    """A sweep file in `folder` (base config path relative to it)."""
+    document = {"name": name, "base": base, "matrix": matrix}
+    if settings:
+        document["set"] = settings
+    path = folder / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def invoke(*args: str):
+    """Run `quatgrasp ARGS` in-process; the result has exit_code, output (stdout + stderr) and stdout."""
+    return CliRunner().invoke(app, [str(arg) for arg in args])
+
+
+def comparable_rows(rows: list[dict]) -> list[tuple]:
+    """The per-rim-point results that must not depend on where the work ran (wall times excluded)."""
+    return sorted((row["run"], row["rim_index"], row["status"], row["best_objective"], row["best_epsilon"],
+                   row["evaluations"], row["first_success"]) for row in rows)

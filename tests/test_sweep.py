@@ -1,0 +1,265 @@
+"""`quatgrasp sweep`: sweep files, naming, verdict, JUnit, and tiny real sweeps on local processes."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ElementTree
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from quatgrasp.errors import InputError
+from quatgrasp.experiment.config import apply_overrides
+from quatgrasp.experiment.log import read_evaluations
+from quatgrasp.sweep.plots import group_axes, success_curve
+from quatgrasp.sweep.results import RunEntry, verdict, write_junit
+from quatgrasp.sweep.spec import format_override, load_sweep
+from sweep_helpers import comparable_rows, invoke, write_base_config, write_sweep
+
+SCALARS = st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=False, allow_infinity=False), st.booleans(),
+                    st.none(), st.text(alphabet=st.characters(blacklist_categories=("Cs", "Cc")), max_size=12))
+
+
+@settings(max_examples=200, deadline=None)
+@given(value=st.one_of(SCALARS, st.lists(SCALARS, max_size=4)))
+def test_override_text_reads_back_as_the_same_value(value):
+    """Matrix values travel as `key=value` text through the config's YAML override parser, unchanged."""
+    parsed = apply_overrides({}, [format_override("a.b", value)])["a"]["b"]
+    assert parsed == value and type(parsed) is type(value)
+
+
+def test_matrix_expands_to_the_product_with_stable_names(tmp_path: Path):
+    write_base_config(tmp_path)
+    sweep = write_sweep(tmp_path, {"optimizer.method": ["random", "soo"], "optimizer.seed": [0, 1, 2]})
+    spec = load_sweep(sweep)
+    names = [run.name for run in spec.runs]
+    assert len(names) == len(set(names)) == 6
+    assert names[0].startswith("method-random_seed-0_") and names[-1].startswith("method-soo_seed-2_")
+    assert [run.config.optimizer.seed for run in spec.runs] == [0, 1, 2, 0, 1, 2]
+    assert [run.name for run in load_sweep(sweep).runs] == names          # a re-run finds the same folders
+    grown = write_sweep(tmp_path, {"optimizer.method": ["random", "soo"], "optimizer.seed": [0, 1, 2, 3]})
+    grown_names = [run.name for run in load_sweep(grown).runs]
+    assert set(names) < set(grown_names) and len(grown_names) == 8       # a bigger matrix only adds runs
+
+
+def test_set_and_command_line_overrides_apply_to_every_run(tmp_path: Path):
+    write_base_config(tmp_path)
+    sweep = write_sweep(tmp_path, {"optimizer.seed": [0, 1]}, settings={"optimizer.budget": 7})
+    spec = load_sweep(sweep, ["rim_points.count=3"])
+    assert {(run.config.optimizer.budget, run.config.rim_points.count) for run in spec.runs} == {(7, 3)}
+    assert load_sweep(sweep).runs[0].name != spec.runs[0].name            # the digest sees the override
+
+
+def test_mapping_values_set_several_keys_and_name_the_run(tmp_path: Path):
+    write_base_config(tmp_path)
+    sweep = write_sweep(tmp_path, {"optimizer": [
+        {"method": "bamsoo"},
+        {"label": "paper", "method": "bamsoo", "options.domain": "s3", "options.split": "octree"}]})
+    plain, paper = load_sweep(sweep).runs
+    assert plain.name.startswith("optimizer-bamsoo_") and paper.name.startswith("optimizer-paper_")
+    assert paper.matrix_values == {"optimizer": "paper"}
+    options = paper.config.resolved()["optimizer"]["options"]
+    assert (options["domain"], options["split"]) == ("s3", "octree")
+    assert plain.config.resolved()["optimizer"]["budget"] == paper.config.resolved()["optimizer"]["budget"] == 4
+
+
+def test_paths_are_relative_to_the_sweep_file(tmp_path: Path):
+    base = write_base_config(tmp_path / "configs")
+    mesh = tmp_path / "meshes" / "cup.stl"
+    mesh.parent.mkdir()
+    mesh.write_bytes(Path(yaml_mesh(base)).read_bytes())
+    sweep = write_sweep(tmp_path / "configs", {"object.mesh": ["../meshes/cup.stl"]})
+    (run,) = load_sweep(sweep).runs
+    assert Path(run.config.object.mesh) == mesh.resolve()
+    assert run.name.startswith("mesh-cup_")
+
+
+def yaml_mesh(config: Path) -> str:
+    import yaml
+
+    return yaml.safe_load(config.read_text())["object"]["mesh"]
+
+
+def test_several_bases_become_a_matrix_axis(tmp_path: Path):
+    write_base_config(tmp_path / "a")
+    write_base_config(tmp_path / "b", budget=5)
+    (tmp_path / "a" / "base.yaml").rename(tmp_path / "a" / "goblet.yaml")
+    (tmp_path / "b" / "base.yaml").rename(tmp_path / "b" / "goblet_short.yaml")
+    sweep = tmp_path / "both.yaml"
+    sweep.write_text("base: [a/goblet.yaml, b/goblet_short.yaml]\nmatrix: {optimizer.seed: [0, 1]}\n")
+    spec = load_sweep(sweep)
+    assert spec.axes == ["base", "optimizer.seed"]
+    assert [run.matrix_values["base"] for run in spec.runs] == ["goblet", "goblet", "goblet_short", "goblet_short"]
+    assert [run.config.optimizer.budget for run in spec.runs] == [4, 4, 5, 5]
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("base: base.yaml\nmatrix: {optimizer.budgt: [1, 2]}\n", "optimizer.budgt: unknown key"),
+    ("base: base.yaml\nmatrix: {}\n", "matrix: is empty"),
+    ("base: base.yaml\n", "matrix: is empty"),
+    ("base: base.yaml\nmatrix: {optimizer.seed: 3}\n", "matrix.optimizer.seed: must be a non-empty list"),
+    ("base: base.yaml\nmatrix: {optimizer.seed: [1, 1]}\n", "matrix.optimizer.seed: two values share"),
+    ("base: nowhere.yaml\nmatrix: {optimizer.seed: [1]}\n", "base: config file not found: nowhere.yaml"),
+    ("base: base.yaml\nmatrix: {optimizer.seed: [0]}\nrepeat: 2\n", "unknown key 'repeat'"),
+    ("base: base.yaml\nmatrix: {optimizer.method: [random, annealing]}\n", "unknown method 'annealing'"),
+    ("base: base.yaml\nmatrix: [optimizer.seed]\n", "matrix: is empty"),
+    ("base: base.yaml\nmatrix: {gripper.approach: [0.0, 0]}\n", "same resolved config"),
+    ("base: [base.yaml\n", "invalid YAML"),
+])
+def test_bad_sweep_files_exit_2_naming_the_problem(tmp_path: Path, text: str, expected: str):
+    write_base_config(tmp_path)
+    sweep = tmp_path / "bad.yaml"
+    sweep.write_text(text, encoding="utf-8")
+    result = invoke("sweep", sweep, "--out", tmp_path / "out")
+    assert result.exit_code == 2, result.output
+    assert expected in result.output and result.output.startswith("error: ")
+    assert not (tmp_path / "out").exists()                                # nothing written for bad input
+
+
+def test_unreachable_scheduler_and_bad_options_exit_2(tmp_path: Path):
+    import socket
+
+    write_base_config(tmp_path)
+    sweep = write_sweep(tmp_path, {"optimizer.seed": [0]})
+    with socket.socket() as probe:                                        # a port nobody listens on
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    result = invoke("sweep", sweep, "--out", tmp_path / "out", "--scheduler", f"tcp://127.0.0.1:{port}")
+    assert result.exit_code == 2 and "cannot reach the Dask scheduler" in result.output
+    assert invoke("sweep", sweep, "--jobs", "0").exit_code == 2
+    result = invoke("sweep", sweep, "--fail-under", "0", "--fail-share", "1.5")
+    assert result.exit_code == 2 and "--fail-share" in result.output
+
+
+def _rows(epsilons):
+    return [{"run": f"r{index // 2}", "rim_index": index % 2, "best_epsilon": epsilon, "best_objective": epsilon,
+             "status": "success", "evaluations": 3, "first_success": None, "wall_time_s": 0.5, "complete": True}
+            for index, epsilon in enumerate(epsilons)]
+
+
+def test_verdict_fails_only_when_more_than_the_share_is_below():
+    rows = _rows([0.1, 0.0, None, -1.0])                                   # 3 of 4 below 0.05 (None counts)
+    assert verdict(rows, 0.05).below == 3
+    assert verdict(rows, 0.05, 0.74).failed and not verdict(rows, 0.05, 0.75).failed
+    assert verdict(rows, -2.0).below == 1 and verdict(rows, 0.0).below == 2   # None is below; 0.0 is not below 0.0
+    assert not verdict(rows[:2], -2.0).failed
+    assert not verdict(rows, None).failed
+    assert verdict([], 0.0).failed                                         # nothing ran: no pass
+    with pytest.raises(InputError, match="--fail-share"):
+        verdict(rows, 0.0, 1.0)
+
+
+def test_junit_has_one_case_per_run_with_failures_and_errors(tmp_path: Path):
+    rows = _rows([0.1, 0.2, 0.1, -0.3, 0.4, 0.5])
+    rows[4]["complete"] = rows[5]["complete"] = False
+    runs = [RunEntry(f"r{index}", {"optimizer.seed": index}, tmp_path / f"r{index}") for index in range(3)]
+    root = ElementTree.parse(write_junit(tmp_path / "junit.xml", "s", runs, rows, fail_under=0.0)).getroot()
+    cases = root.findall("./testsuite/testcase")
+    assert [case.get("name") for case in cases] == ["r0", "r1", "r2"]
+    assert [case.find("failure") is not None for case in cases] == [False, True, False]
+    assert [case.find("error") is not None for case in cases] == [False, False, True]
+    assert (root.get("tests"), root.get("failures"), root.get("errors")) == ("3", "1", "1")
+    assert cases[1].find("properties/property").attrib == {"name": "optimizer.seed", "value": "1"}
+    assert "rim 1" in cases[1].find("failure").text and "rim 0" not in cases[1].find("failure").text
+
+
+def test_success_curve_and_groups_have_known_answers():
+    rows = [{"first_success": first} for first in (1, 3, None, 3)]
+    assert success_curve(rows, 4).tolist() == [0.25, 0.25, 0.75, 0.75]
+    assert group_axes(["base", "optimizer.method", "optimizer.seed", "object.mesh", "optimizer.budget"]) == [
+        "optimizer.method", "optimizer.budget"]
+
+
+def _run_folders(sweep_dir: Path) -> list[Path]:
+    return sorted(path for path in sweep_dir.iterdir() if (path / "config.yaml").is_file())
+
+
+def test_local_sweep_writes_run_folders_summary_junit_and_skips_finished_runs(tmp_path: Path):
+    write_base_config(tmp_path)
+    sweep = write_sweep(tmp_path, {"optimizer.method": ["random", "soo"]})
+    result = invoke("sweep", sweep, "--out", tmp_path / "out", "--jobs", "2")
+    assert result.exit_code == 0, result.output
+    sweep_dir = tmp_path / "out" / "tiny"
+    assert result.stdout.strip().splitlines()[-1] == str(sweep_dir)
+    folders = _run_folders(sweep_dir)
+    assert len(folders) == 2
+    for folder in folders:
+        records, complete = read_evaluations(folder / "evaluations.mcap")
+        assert complete and len(records) == 8                               # 2 rim points x budget 4
+        assert sorted((r["rim_index"], r["iteration"]) for r in records) == [(i, n) for i in (0, 1) for n in range(1, 5)]
+        assert json.loads((folder / "summary.json").read_text())["complete"] is True
+    document = json.loads((sweep_dir / "summary.json").read_text())
+    assert len(document["rows"]) == 4 and {row["optimizer.method"] for row in document["rows"]} == {"random", "soo"}
+    header = (sweep_dir / "summary.csv").read_text().splitlines()[0].split(",")
+    assert header[:2] == ["run", "optimizer.method"] and {"best_epsilon", "first_success"} <= set(header)
+    assert len(ElementTree.parse(sweep_dir / "junit.xml").getroot().findall(".//testcase")) == 2
+    assert (sweep_dir / "comparison.png").stat().st_size > 1000
+
+    stamps = {folder: (folder / "evaluations.mcap").stat().st_mtime_ns for folder in folders}
+    best = max(row["best_epsilon"] for row in document["rows"])
+    again = invoke("sweep", sweep, "--out", tmp_path / "out", "--jobs", "2", "--fail-under", best + 1.0)
+    assert again.exit_code == 1 and "2 already finished, 0 to run" in again.output and "FAIL" in again.output
+    assert {folder: (folder / "evaluations.mcap").stat().st_mtime_ns for folder in folders} == stamps
+    assert comparable_rows(json.loads((sweep_dir / "summary.json").read_text())["rows"]) == comparable_rows(
+        document["rows"])
+    passing = invoke("sweep", sweep, "--out", tmp_path / "out", "--fail-under", "-1000")
+    assert passing.exit_code == 0 and "PASS" in passing.output
+
+
+def test_report_on_a_sweep_folder_links_every_run(tmp_path: Path):
+    write_base_config(tmp_path, budget=3, rim_count=1)
+    sweep = write_sweep(tmp_path, {"optimizer.seed": [0, 1]})
+    assert invoke("sweep", sweep, "--out", tmp_path / "out", "--jobs", "1").exit_code == 0
+    sweep_dir = tmp_path / "out" / "tiny"
+    result = invoke("report", sweep_dir, "--renderer", "matplotlib")
+    assert result.exit_code == 0, result.output
+    index = sweep_dir / "report" / "index.html"
+    assert result.stdout.strip().splitlines()[-1] == str(index)
+    page = index.read_text()
+    for folder in _run_folders(sweep_dir):
+        assert f'href="../{folder.name}/report/index.html"' in page
+        assert (folder / "report" / "index.html").is_file()
+    as_json = invoke("report", sweep_dir, "--json", "--renderer", "matplotlib")
+    assert len(json.loads(as_json.stdout)["rows"]) == 2
+
+
+def test_killed_sweep_rerun_finishes_without_repeating_completed_runs(tmp_path: Path):
+    write_base_config(tmp_path)
+    # The first run is short, the others long enough to be killed mid-way (one worker runs them in order).
+    sweep = write_sweep(tmp_path, {"optimizer.budget": [4, 40, 41]})
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "quatgrasp", "sweep", str(sweep), "--out", str(out), "--jobs", "1"]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    first = load_sweep(sweep).runs[0].name
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline and process.poll() is None:
+            summary = out / "tiny" / first / "summary.json"
+            if summary.is_file() and json.loads(summary.read_text())["complete"]:
+                break
+            time.sleep(0.05)
+    finally:
+        os.killpg(process.pid, signal.SIGKILL)                              # the sweep and its worker
+        process.wait(30)
+    assert process.returncode == -signal.SIGKILL, "the sweep finished before it could be killed"
+    finished_log = out / "tiny" / first / "evaluations.mcap"
+    stamp = finished_log.stat().st_mtime_ns
+
+    result = invoke("sweep", sweep, "--out", out, "--jobs", "1")
+    assert result.exit_code == 0, result.output
+    assert "1 already finished, 2 to run" in result.output
+    assert finished_log.stat().st_mtime_ns == stamp
+    budgets = {run.name: run.config.optimizer.budget for run in load_sweep(sweep).runs}
+    for name, budget in budgets.items():
+        records, complete = read_evaluations(out / "tiny" / name / "evaluations.mcap")
+        assert complete and len(records) == 2 * budget
+        iterations = np.array(sorted((r["rim_index"], r["iteration"]) for r in records))
+        assert len(np.unique(iterations, axis=0)) == len(records)             # nothing logged twice
