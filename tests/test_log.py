@@ -99,5 +99,6 @@ def test_summary_picks_the_earliest_best_and_first_success(tmp_path: Path) -> No
     assert (second["first_success"], second["status"], second["evaluations"]) == (None, "object_missed", 1)
     assert third["evaluations"] == 0 and third["best_quaternion"] is None
     assert summary["complete"] is False and summary["seed"] == 3 and summary["wall_time_s"] == 3.0
+    assert summarize(resolved, records, [[0, 0, 0.1]] * 3, True, [1.0, 2.0, 0.0], elapsed_s=1.5)["wall_time_s"] == 1.5
     written = write_summary(tmp_path, summary)
     assert json.loads(written.read_text()) == summary

@@ -198,6 +198,7 @@ def _replay_of(records: Sequence[dict[str, Any]], rim_index: int, budget: int) -
 def _run(run_dir: Path, prepared: Prepared, log_path: Path, salvaged: Sequence[dict[str, Any]], jobs: int | None,
          progress: RunProgress | None) -> None:
     """Search every rim point, writing salvaged then new records to `log_path` and then summary.json."""
+    started = time.perf_counter()
     resolved, budget = prepared.resolved, prepared.resolved["optimizer"]["budget"]
     tasks = [RimTask(resolved, index, tuple(float(value) for value in point), _replay_of(salvaged, index, budget))
              for index, point in enumerate(prepared.rim_points)]
@@ -220,7 +221,8 @@ def _run(run_dir: Path, prepared: Prepared, log_path: Path, salvaged: Sequence[d
             progress.close()
         records = kept + written
         wall_times = [_wall_time(task, outcomes.get(task.rim_index), written) for task in tasks]
-        write_summary(run_dir, summarize(resolved, records, prepared.rim_points.tolist(), complete, wall_times))
+        write_summary(run_dir, summarize(resolved, records, prepared.rim_points.tolist(), complete, wall_times,
+                                         time.perf_counter() - started))
 
 
 def _wall_time(task: RimTask, outcome: RimOutcome | None, written: Sequence[dict[str, Any]]) -> float:

@@ -66,8 +66,13 @@ def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequenc
 
 
 def summarize(config_resolved: dict[str, Any], records: Sequence[dict[str, Any]],
-              rim_points: Sequence[Sequence[float]], complete: bool, wall_times: Sequence[float]) -> dict[str, Any]:
-    """The whole run's summary: one entry per rim point (in order) plus config digest, versions, git hash."""
+              rim_points: Sequence[Sequence[float]], complete: bool, wall_times: Sequence[float],
+              elapsed_s: float | None = None) -> dict[str, Any]:
+    """The whole run's summary: one entry per rim point (in order) plus config digest, versions, git hash.
+
+    `wall_times` are per rim point (they overlap when rim points run in parallel); `elapsed_s` is the
+    run's own wall-clock time (the last session's, for a resumed run), their sum when not given.
+    """
     optimizer = config_resolved["optimizer"]
     by_rim: dict[int, list[dict[str, Any]]] = {index: [] for index in range(len(rim_points))}
     for record in records:
@@ -80,7 +85,7 @@ def summarize(config_resolved: dict[str, Any], records: Sequence[dict[str, Any]]
         "seed": optimizer["seed"],
         "complete": bool(complete),
         "evaluations": len(records),
-        "wall_time_s": float(sum(wall_times)),
+        "wall_time_s": float(sum(wall_times) if elapsed_s is None else elapsed_s),
         "rim_points": [summarize_rim_point(index, point, by_rim[index], wall_times[index])
                        for index, point in enumerate(rim_points)],
         "versions": _versions(),
