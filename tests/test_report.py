@@ -11,6 +11,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+import trimesh
 import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -26,6 +27,7 @@ from quatgrasp.report.render import (
     GraspScene,
     MujocoRenderer,
     View,
+    coarse_mesh,
     composite_by_depth,
     grasp_view,
     hand_triangles,
@@ -334,3 +336,19 @@ def test_composite_keeps_every_shadow_on_a_shared_surface() -> None:
     table = np.ones((1, 2))
     merged = composite_by_depth([lit, shadowed_left, shadowed_right], [table, table, table])
     np.testing.assert_array_equal(merged[0, :, 0], [50, 60])
+
+
+@settings(max_examples=10, deadline=None)
+@given(max_faces=st.integers(50, 3000))
+def test_coarse_mesh_fits_the_budget_and_keeps_the_shape(max_faces: int) -> None:
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.05)  # 20480 faces
+    vertices, faces = coarse_mesh(sphere.vertices, sphere.faces, max_faces)
+    assert 0 < len(faces) <= max_faces and faces.max() < len(vertices)
+    radii = np.linalg.norm(vertices[np.unique(faces)], axis=1)
+    assert np.all(radii <= 0.05 + 1e-12) and np.all(radii > 0.05 * 0.7)  # cluster means stay near the surface
+
+
+def test_coarse_mesh_leaves_small_meshes_alone() -> None:
+    box = trimesh.creation.box()
+    vertices, faces = coarse_mesh(box.vertices, box.faces, 100)
+    np.testing.assert_array_equal(faces, box.faces)

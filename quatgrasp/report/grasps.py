@@ -202,8 +202,7 @@ def _draw_mujoco(gl: MujocoRenderer, best: BestGrasps, run: RunData, pictures: G
 
 def _draw_matplotlib(best: BestGrasps, run: RunData, pictures: GraspPictures) -> None:
     """Fill `pictures` with matplotlib renderings of the object mesh, hand geoms and contacts."""
-    mesh = coarse_mesh(best.grasp_object.mesh)
-    vertices, faces = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    vertices, faces = coarse_mesh(best.grasp_object.mesh.vertices, best.grasp_object.mesh.faces)
     for rim_index, record in best.chosen:
         triangles = object_triangles(vertices, faces, best.scenes[rim_index].data, best.object_body)
         image = render_matplotlib([best.scenes[rim_index]], triangles, best.views[rim_index], *IMAGE_SIZE)

@@ -241,14 +241,32 @@ def hand_triangles(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarr
     return np.concatenate(all_triangles), np.concatenate(all_colors)
 
 
-def coarse_mesh(mesh: trimesh.Trimesh, max_faces: int = FALLBACK_OBJECT_FACES) -> trimesh.Trimesh:
-    """The mesh decimated to about `max_faces` faces for the matplotlib renderer (as is when small enough)."""
-    if len(mesh.faces) <= max_faces:
-        return mesh
-    try:
-        return mesh.simplify_quadric_decimation(face_count=max_faces)
-    except (ImportError, ModuleNotFoundError, ValueError):
-        return mesh
+def coarse_mesh(vertices: np.ndarray, faces: np.ndarray,
+                max_faces: int = FALLBACK_OBJECT_FACES) -> tuple[np.ndarray, np.ndarray]:
+    """The mesh reduced to at most `max_faces` triangles by vertex clustering, for the matplotlib renderer.
+
+    Vertices are merged per cell of a cubic grid (their mean stands for them) and collapsed triangles
+    dropped; the grid coarsens until the triangle count fits. Orientation is not kept (the fallback shades
+    both sides alike). Meshes small enough are returned as they are.
+    """
+    vertices, faces = np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64)
+    if len(faces) <= max_faces:
+        return vertices, faces
+    low = vertices.min(axis=0)
+    extent = max(float(np.ptp(vertices, axis=0).max()), 1e-12)
+    cells = 256
+    while True:
+        keys = np.floor((vertices - low) / (extent / cells)).astype(np.int64)
+        _, cluster = np.unique(keys, axis=0, return_inverse=True)
+        cluster = cluster.ravel()
+        merged = np.sort(cluster[faces], axis=1)
+        merged = np.unique(merged[(merged[:, 0] != merged[:, 1]) & (merged[:, 1] != merged[:, 2])], axis=0)
+        if len(merged) <= max_faces or cells <= 2:
+            break
+        cells = max(2, int(cells * 0.8))
+    counts = np.bincount(cluster).astype(float)
+    means = np.stack([np.bincount(cluster, weights=vertices[:, axis]) for axis in range(3)], axis=1)
+    return means / counts[:, None], merged
 
 
 def render_matplotlib(
@@ -284,7 +302,7 @@ def render_matplotlib(
         segments = np.stack([tips - NORMAL_LENGTH * normals, tips], axis=1)
         axes.add_collection3d(Line3DCollection(segments, colors=[tuple(CONTACT_RGBA)], linewidths=1.5))
         axes.scatter(*tips.T, color=tuple(CONTACT_RGBA), s=14, depthshade=False)
-    half = 0.3 * view.distance  # matplotlib's projection shows about this much around the centre
+    half = 0.25 * view.distance  # matplotlib's projection shows about this much around the centre
     for set_limits, centre in zip((axes.set_xlim, axes.set_ylim, axes.set_zlim), view.lookat):
         set_limits(centre - half, centre + half)
     axes.set_box_aspect((1, 1, 1))
