@@ -74,9 +74,9 @@ def test_required_keys_and_mass_or_density(config_file: Path, tmp_path: Path) ->
         load_config(config_file, ["object.mass=0.2", "object.density=1000"])
 
 
-def test_explicit_points_and_a_different_count_disagree(config_file: Path) -> None:
-    with pytest.raises(ConfigError, match="count is 3 but 1 points"):
-        load_config(config_file, ["rim_points.count=3", "rim_points.points=[[0, 0, 0]]"])
+def test_explicit_points_win_over_the_count(config_file: Path) -> None:
+    config = load_config(config_file, ["rim_points.count=3", "rim_points.points=[[0, 0, 0]]"])
+    assert config.rim_points.count == 1 and config.rim_points.points == [(0.0, 0.0, 0.0)]
     with pytest.raises(ConfigError, match=r"rim_points.points.0"):
         load_config(config_file, ["rim_points.points=[[0, 0]]"])
 

@@ -97,7 +97,7 @@ def test_missing_mesh_or_bad_rim_point_names_it_before_any_folder(goblet_config:
     out = tmp_path / "runs"
     result = invoke("run", str(goblet_config), "--out", str(out), "--set", "object.mesh=no/such/cup.stl")
     assert result.exit_code == 2 and "no/such/cup.stl" in result.stderr and "object.mesh" in result.stderr
-    result = invoke("run", str(goblet_config), "--out", str(out), "--set", "rim_points.points=[[1, 1, 1], [0, 0, 0.21]]")
+    result = invoke("run", str(goblet_config), "--out", str(out), "--set", "rim_points.points=[[1, 1, 1]]")
     assert result.exit_code == 2 and "rim_points.points" in result.stderr
     result = invoke("run", str(goblet_config), "--out", str(out), "--set", "gripper.preset=fist")
     assert result.exit_code == 2 and "fist" in result.stderr

@@ -62,6 +62,9 @@ class ObjectConfig(_Section):
 class RimPointsConfig(_Section):
     """Where the gripper is placed: `count` points of `kinds` sampled with `seed`, or an explicit xyz list.
 
+    Explicit `points` win: `count` then becomes their number (so `--set rim_points.points=...` works on a
+    config that has a count).
+
     Kinds (see quatgrasp.objects.rim): "lip" (the top), "boundary" (open mesh edges), "edges" (sharp
     feature edges such as a goblet's stem joints).
     """
@@ -76,8 +79,6 @@ class RimPointsConfig(_Section):
         if self.points is not None:
             if not self.points:
                 raise ValueError("points: give at least one point or leave it out")
-            if "count" in self.model_fields_set and self.count != len(self.points):
-                raise ValueError(f"count is {self.count} but {len(self.points)} points are listed")
             object.__setattr__(self, "count", len(self.points))
         return self
 
