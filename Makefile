@@ -17,7 +17,8 @@ venv: $(STAMP)
 
 ## The main job: the bundled example experiment, then its report.
 run: $(STAMP)
-	$(QG) run configs/example.yaml --out runs | tee runs/.last-run.log
+	mkdir -p runs
+	$(QG) run configs/example.yaml --out runs > runs/.last-run.log
 	$(QG) report "$$(tail -n 1 runs/.last-run.log)"
 
 ## The default test suite (a few minutes).
