@@ -175,3 +175,12 @@ def test_objective_grows_with_epsilon_within_a_status(a, b):
     low, high = sorted((a, b))
     for status in ("success", "object_slipped", "object_dropped"):
         assert objective_for(status, low, True, 0, 0) <= objective_for(status, high, True, 0, 0)
+
+
+def test_an_object_mujoco_cannot_build_is_an_input_error():
+    flat = trimesh.Trimesh(vertices=[[0, 0, 0], [0.05, 0, 0], [0, 0.05, 0], [0.05, 0.05, 0]],
+                           faces=[[0, 1, 2], [1, 3, 2]])  # a coplanar 'convex part'
+    obj = box_object()
+    obj.parts = [flat]
+    with pytest.raises(InputError, match="object 'box'.*cannot compile"):
+        GraspSimulator(obj, load_gripper("sdh", "par"))

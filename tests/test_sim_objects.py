@@ -32,9 +32,12 @@ def test_random_search_grasps_a_goblet_lip():
 @pytest.mark.slow
 @pytest.mark.parametrize("name", [n for n in bundled_names() if n.startswith(("goblet", "pan"))])
 def test_random_search_grasps_four_of_five_rim_points(name):
-    """Issue 3: within 300 random orientations, success with epsilon > 0 on at least 4 of 5 rim points."""
+    """Issue 3: within 300 random orientations, success with epsilon > 0 on at least 4 of 5 rim points.
+
+    Rim points from the lip and the sharp edges, so stems and handles are among them (paper, Figure 2).
+    """
     obj = load_object(bundled_object(name))
     sim = GraspSimulator(obj, load_gripper("sdh", "par"))
-    points = sample_rim_points(obj, 5, seed=0)
+    points = sample_rim_points(obj, 5, seed=0, kinds=("lip", "edges"))
     found = [first_success(sim, p, budget=300, seed=i) is not None for i, p in enumerate(points)]
     assert sum(found) >= 4, f"{name}: successes at {found}"

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from quatgrasp.errors import InputError
 from quatgrasp.sim.gripper import Gripper
 
 HAND_PREFIX = "hand/"
@@ -124,7 +125,12 @@ def build_scene(obj, gripper: Gripper, timestep: float, impratio: float, weld_ti
     # anchor 0, relative pose identity, torque scale 1: the flange sits exactly at the mocap target
     weld.data = np.array([0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1] + [0] * (len(weld.data) - 11), dtype=float)
     weld.solref = [weld_timeconst, 1.0]
-    model = spec.compile()
+    try:
+        model = spec.compile()
+    except ValueError as err:
+        first_line = (str(err).strip().splitlines() or ["compile error"])[0]
+        raise InputError(f"object '{obj.name}' with gripper '{gripper.name}': MuJoCo cannot compile the scene: "
+                         f"{first_line}") from err
     return model, _index(model, gripper)
 
 
