@@ -12,11 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from mcap.reader import make_reader
 from typer.testing import CliRunner
 
 from quatgrasp.cli import app
-from quatgrasp.experiment.log import EVALUATION_TOPIC, read_evaluations
+from quatgrasp.experiment.log import EVALUATION_TOPIC, EvaluationLog, read_evaluations
 from quatgrasp.experiment.runner import new_run_dir
 from quatgrasp.quality import epsilon
 from quatgrasp.resources import model_path
@@ -215,3 +216,22 @@ def test_validate_prints_rim_points_and_writes_a_preview(goblet_config: Path, tm
     preview = tmp_path / "runs" / "validate-goblet.png"
     assert lines[-1] == str(Path("runs") / "validate-goblet.png")
     assert preview.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_resume_salvages_the_file_of_a_killed_resume_too(goblet_config: Path, tmp_path: Path) -> None:
+    result = invoke("run", str(goblet_config), "--out", str(tmp_path), "--jobs", "1")
+    run_dir = Path(result.stdout.splitlines()[-1])
+    full, _ = read_evaluations(run_dir / "evaluations.mcap")
+    (run_dir / "evaluations.mcap").rename(run_dir / "evaluations.mcap.resuming")
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    with EvaluationLog(run_dir / "evaluations.mcap", config) as log:
+        for record in full[:3]:
+            log.write(record)
+    result = invoke("run", "--resume", str(run_dir), "--jobs", "1")
+    assert result.exit_code == 0, result.stderr
+    records, complete = read_evaluations(run_dir / "evaluations.mcap")
+    assert complete and comparable(records) == comparable(full)
+    def by_key(rs: list[dict]) -> list[dict]:
+        return sorted(rs, key=lambda record: (record["rim_index"], record["iteration"]))
+    assert by_key(records) == by_key(full)  # timings too: every record was replayed, none re-simulated
+    assert not (run_dir / "evaluations.mcap.resuming").exists()

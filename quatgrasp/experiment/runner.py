@@ -254,9 +254,10 @@ def resume_run(run_dir: Path, jobs: int | None = None, progress: RunProgress | N
     if not config_path.is_file():
         raise InputError(f"--resume {run_dir}: not a run folder (no {CONFIG_FILE})")
     config = load_config(config_path)
-    salvaged, _complete = read_evaluations(log_path) if log_path.is_file() else ([], False)
-    prepared = prepare(config)
     partial = log_path.with_name(LOG_FILE + RESUME_SUFFIX)
+    # A resume killed in turn leaves its unfinished new file beside the old log: salvage both.
+    salvaged = [record for path in (log_path, partial) if path.is_file() for record in read_evaluations(path)[0]]
+    prepared = prepare(config)
     try:
         _run(run_dir, prepared, partial, salvaged, jobs, progress)
     except KeyboardInterrupt:
