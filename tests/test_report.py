@@ -5,7 +5,10 @@ from __future__ import annotations
 import base64
 import io
 import json
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import mujoco
@@ -338,11 +341,13 @@ def test_composite_keeps_every_shadow_on_a_shared_surface() -> None:
     np.testing.assert_array_equal(merged[0, :, 0], [50, 60])
 
 
+FINE_SPHERE = trimesh.creation.icosphere(subdivisions=4, radius=0.05)  # 5120 faces
+
+
 @settings(max_examples=10, deadline=None)
 @given(max_faces=st.integers(50, 3000))
 def test_coarse_mesh_fits_the_budget_and_keeps_the_shape(max_faces: int) -> None:
-    sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.05)  # 20480 faces
-    vertices, faces = coarse_mesh(sphere.vertices, sphere.faces, max_faces)
+    vertices, faces = coarse_mesh(FINE_SPHERE.vertices, FINE_SPHERE.faces, max_faces)
     assert 0 < len(faces) <= max_faces and faces.max() < len(vertices)
     radii = np.linalg.norm(vertices[np.unique(faces)], axis=1)
     assert np.all(radii <= 0.05 + 1e-12) and np.all(radii > 0.05 * 0.7)  # cluster means stay near the surface
@@ -352,3 +357,18 @@ def test_coarse_mesh_leaves_small_meshes_alone() -> None:
     box = trimesh.creation.box()
     vertices, faces = coarse_mesh(box.vertices, box.faces, 100)
     np.testing.assert_array_equal(faces, box.faces)
+
+
+@pytest.mark.slow
+def test_no_gl_context_falls_back_to_matplotlib(real_run: Path, tmp_path: Path) -> None:
+    """GLFW without a display cannot make a context: `auto` still renders, `mujoco` is a clear exit 2."""
+    env = {**os.environ, "MUJOCO_GL": "glfw"}
+    env.pop("DISPLAY", None)
+    command = [sys.executable, "-m", "quatgrasp", "report", str(real_run), "--out", str(tmp_path / "report")]
+    fallback = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
+    assert fallback.returncode == 0, fallback.stderr
+    page = (tmp_path / "report" / "index.html").read_text()
+    assert "drawn with matplotlib instead" in page and len(embedded_pngs(page)) == 6
+    strict = subprocess.run(command + ["--renderer", "mujoco"], env=env, capture_output=True, text=True, timeout=300)
+    assert strict.returncode == 2
+    assert strict.stderr.strip().splitlines() == [strict.stderr.strip()] and "--renderer mujoco" in strict.stderr

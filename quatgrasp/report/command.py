@@ -81,7 +81,8 @@ def report_command(
         sys.stdout.write("\n")
         errors.print(f"report: {index}", highlight=False)
         return
-    console = Console()
+    # a pipe or CI log does not wrap: give the table room instead of rich's 80-column default
+    console = Console(width=None if sys.stdout.isatty() else 110)
     console.print(summary_table(run))
     for note in run.notes:
         console.print(f"[dark_orange]incomplete:[/] {note}", highlight=False)

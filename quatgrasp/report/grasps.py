@@ -8,6 +8,7 @@ where no GL context can be made, by matplotlib.
 from __future__ import annotations
 
 import copy
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -169,7 +170,9 @@ def render_grasp_pictures(run: RunData, best: BestGrasps, renderer: str = "auto"
     pictures = GraspPictures()
     if renderer in ("auto", "mujoco"):
         try:
-            gl = MujocoRenderer(best.model, *IMAGE_SIZE)
+            with warnings.catch_warnings():  # GLFW also warns on the way to failing; the note says it once
+                warnings.simplefilter("ignore")
+                gl = MujocoRenderer(best.model, *IMAGE_SIZE)
         except Exception as error:  # no GL context: EGL, OSMesa and GLFW each raise their own kinds
             if renderer == "mujoco":
                 raise InputError(f"--renderer mujoco: no OpenGL context ({error}); try MUJOCO_GL=egl "

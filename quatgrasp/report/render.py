@@ -254,7 +254,8 @@ def coarse_mesh(vertices: np.ndarray, faces: np.ndarray,
         return vertices, faces
     low = vertices.min(axis=0)
     extent = max(float(np.ptp(vertices, axis=0).max()), 1e-12)
-    cells = 256
+    # a closed surface on an n^3 grid keeps about 12 n^2 triangles: start a little finer than that
+    cells = int(np.clip(2 * np.sqrt(max_faces), 4, 256))
     while True:
         keys = np.floor((vertices - low) / (extent / cells)).astype(np.int64)
         _, cluster = np.unique(keys, axis=0, return_inverse=True)
