@@ -185,5 +185,6 @@ def validate_command(
                f"{loaded.optimizer.method}, budget {loaded.optimizer.budget}, seed {loaded.optimizer.seed}")
     for index, point in enumerate(prepared.rim_points):
         typer.echo(f"rim {index}: {point[0]:.4f} {point[1]:.4f} {point[2]:.4f}")
-    image = preview_image(loaded, grasp_object, prepared.rim_points, out or Path("runs") / f"validate-{loaded.name}.png")
+    target = out or Path("runs") / f"validate-{loaded.name}.png"
+    image = preview_image(loaded, grasp_object, prepared.rim_points, target)
     typer.echo(str(image))

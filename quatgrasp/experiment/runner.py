@@ -41,7 +41,8 @@ POLL_INTERVAL_S = 0.05
 # prctl option: the signal a Linux process receives when its parent dies (<linux/prctl.h>).
 PR_SET_PDEATHSIG = 1
 
-__all__ = ["CONFIG_FILE", "LOG_FILE", "Prepared", "RunInterrupted", "RunProgress", "build_simulator", "new_run_dir", "prepare",
+__all__ = ["CONFIG_FILE", "LOG_FILE", "Prepared", "RunInterrupted", "RunProgress", "build_simulator", "new_run_dir",
+           "prepare",
            "resume_run", "run_experiment"]
 
 
