@@ -42,8 +42,7 @@ POLL_INTERVAL_S = 0.05
 PR_SET_PDEATHSIG = 1
 
 __all__ = ["CONFIG_FILE", "LOG_FILE", "Prepared", "RunInterrupted", "RunProgress", "build_simulator", "new_run_dir",
-           "prepare",
-           "resume_run", "run_experiment"]
+           "prepare", "resume_run", "run_experiment"]
 
 
 class RunInterrupted(KeyboardInterrupt):
