@@ -13,6 +13,7 @@ from typing import Annotated, Optional
 
 import typer
 
+from quatgrasp.resources import configs_dir
 from quatgrasp.sweep.engine import entries_of, ignore_interrupts, run_sweep, write_sweep_file
 from quatgrasp.sweep.executors import make_executor
 from quatgrasp.sweep.plots import COMPARISON_PLOT, comparison_png
@@ -21,12 +22,21 @@ from quatgrasp.sweep.results import (JUNIT_FILE, check_thresholds, collect_rows,
 from quatgrasp.sweep.spec import load_sweep
 
 
+def bundled_sweep(sweep_file: Path) -> Path:
+    """The sweep file itself, or a bundled one by name (`ci`, `paper`) when no such file exists."""
+    bundled = configs_dir() / "sweeps" / f"{sweep_file.name}.yaml"
+    if not sweep_file.exists() and sweep_file.parent == Path(".") and bundled.is_file():
+        return bundled
+    return sweep_file
+
+
 def _echo(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
 def sweep_command(
-    sweep_file: Annotated[Path, typer.Argument(help="A sweep file: base config(s), a matrix of dotted overrides.")],
+    sweep_file: Annotated[Path, typer.Argument(
+        help="A sweep file (base config(s), a matrix of dotted overrides), or a bundled sweep: ci, paper.")],
     out: Annotated[Path, typer.Option(help="Parent folder of the sweep folder (OUT/<sweep name>).")] = Path("runs"),
     set_: Annotated[Optional[list[str]], typer.Option(
         "--set", help="Override for every run, KEY=VALUE (repeatable), after the sweep file's own `set:`.")] = None,
@@ -45,7 +55,7 @@ def sweep_command(
     """
     check_thresholds(fail_under, fail_share)
     overrides = list(set_ or [])
-    spec = load_sweep(sweep_file, overrides)
+    spec = load_sweep(bundled_sweep(sweep_file), overrides)
     sweep_dir = out / spec.name
     with make_executor(jobs, scheduler, initializer=ignore_interrupts) as executor:
         sweep_dir.mkdir(parents=True, exist_ok=True)
