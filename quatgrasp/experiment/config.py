@@ -75,7 +75,7 @@ class RimPointsConfig(_Section):
     points: list[tuple[float, float, float]] | None = None
 
     @model_validator(mode="after")
-    def _count_matches_points(self) -> RimPointsConfig:
+    def _count_from_points(self) -> RimPointsConfig:
         if self.points is not None:
             if not self.points:
                 raise ValueError("points: give at least one point or leave it out")
