@@ -157,6 +157,7 @@ def test_cli_table_and_report(complete_run: Path) -> None:
     for status in ("success", "collision_initially", "object_dropped"):
         assert status in page
     assert "Grasps not rendered" in page and "gone.stl" in page  # the moved mesh is named, not a crash
+    assert "flange quaternion" in page and "knuckle 1.571" in page  # the best grasp's pose for a robot
     assert (complete_run / "report" / "convergence.png").is_file()
 
 

@@ -64,10 +64,16 @@ def object_triangles(mesh_vertices: np.ndarray, faces: np.ndarray, data: Any, ob
     return (mesh_vertices @ rotation.T + data.xpos[object_body])[faces]
 
 
+def _epsilon_text(value: Any) -> str:
+    """Epsilon for a caption (None when the logged value was not finite)."""
+    return "-" if value is None else f"{float(value):.4g}"
+
+
 def _caption(rim_index: int, row: dict[str, Any], record: dict[str, Any]) -> str:
     """What a grasp picture shows."""
     return (f"Rim point {rim_index}: best of {row.get('evaluations')} evaluations (iteration {record['iteration']}), "
-            f"{record['status']}, epsilon {float(record['epsilon']):.4g}, {len(record.get('contacts') or [])} "
+            f"{record['status']}, epsilon {_epsilon_text(record.get('epsilon'))}, "
+            f"{len(record.get('contacts') or [])} "
             f"contacts (red: points and inward normals).")
 
 

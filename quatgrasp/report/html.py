@@ -101,6 +101,28 @@ def summary_table(run: RunData) -> str:
     return _table(header, rows, text_columns=(1, 2))
 
 
+def _vector(values: object, digits: int = 4) -> str:
+    """A short list of numbers as text, a dash when missing."""
+    if not values:
+        return "-"
+    return html.escape(", ".join(f"{float(v):.{digits}f}" for v in values))
+
+
+def poses_table(run: RunData) -> str:
+    """What a robot needs to execute each best grasp: flange pose, TCP and finger joints (object frame)."""
+    rows = []
+    for row in run.summary["rim_points"]:
+        grasp = row.get("best_grasp") or {}
+        joints = grasp.get("finger_joints") or {}
+        rows.append([
+            str(row["rim_index"]), _vector(grasp.get("flange_pos")), _vector(grasp.get("flange_quat")),
+            _vector(grasp.get("tcp")),
+            html.escape(", ".join(f"{name} {float(value):.3f}" for name, value in joints.items())) or "-",
+        ])
+    header = ["rim", "flange position (m)", "flange quaternion (w, x, y, z)", "TCP (m)", "finger joints (rad)"]
+    return _table(header, rows, text_columns=(1, 2, 3, 4))
+
+
 def counts_table(run: RunData) -> str:
     """Evaluations per status for each rim point."""
     counts = status_counts(run)
@@ -150,6 +172,8 @@ def build_html(run: RunData, pictures: ReportPictures) -> str:
 {note}
 {overview}
 <div class="grid">{grasp_figures}</div>
+<h2>Best grasp poses (object frame)</h2>
+{poses_table(run)}
 <h2>Convergence</h2>
 {_image(pictures.convergence, "convergence plot")}
 <h2>Evaluated orientations</h2>
