@@ -57,7 +57,7 @@ def test_every_problem_is_reported_at_once_with_its_dotted_path(config_file: Pat
     assert "object.scale: must be > 0" in lines
     assert "gripper.approch: unknown key" in lines
     assert any(line.startswith("object.up_axis: must be one of") for line in lines)
-    assert "optimizer.options: eta: must be in (0, 1), got 2" in lines
+    assert "optimizer.options.eta: must be in (0, 1), got 2" in lines
     assert isinstance(caught.value, InputError)
 
 
@@ -86,6 +86,16 @@ def test_unknown_method_or_option_lists_the_known_ones(config_file: Path) -> Non
         load_config(config_file, ["optimizer.method=bamso"])
     with pytest.raises(ConfigError, match="optimizer.options: unknown option.s. kapa for bamsoo; known: .*kappa"):
         load_config(config_file, ["optimizer.options.kapa=3"])
+
+
+def test_sim_settings_are_checked_by_the_simulator(config_file: Path) -> None:
+    with pytest.raises(ConfigError, match=r"sim.timestep: must be a finite number > 0, got -1"):
+        load_config(config_file, ["sim.timestep=-1"])
+    with pytest.raises(ConfigError, match=r"sim: unknown key.s. timestep_ms; known: timestep"):
+        load_config(config_file, ["sim.timestep_ms=2"])
+    with pytest.raises(ConfigError, match=r"sim.approach: set it as gripper.approach"):
+        load_config(config_file, ["sim.approach=0.05"])
+    assert load_config(config_file, ["sim.timestep=0.004"]).sim["timestep"] == 0.004
 
 
 def test_options_are_pinned_with_the_method_defaults(config_file: Path) -> None:

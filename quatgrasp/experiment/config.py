@@ -11,6 +11,7 @@ import copy
 import dataclasses
 import hashlib
 import json
+import re
 from pathlib import Path
 from typing import Any, Literal
 
@@ -21,6 +22,9 @@ from quatgrasp.errors import InputError
 
 # Keys holding file paths, as dotted locations; their values are made absolute while loading.
 PATH_KEYS = ("object.mesh", "gripper.model")
+# Free-form sections checked by their owners (SimSettings, the optimiser), whose messages start "key: ...".
+NESTED_SECTIONS = ("sim", "optimizer.options")
+_NESTED_KEY = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*): (.*)$", re.DOTALL)
 # Gripper names resolved by quatgrasp.sim.load_gripper; any other value of gripper.model is a path.
 BUNDLED_GRIPPERS = ("sdh", "parallel_jaw")
 
@@ -205,6 +209,9 @@ def _describe(error: dict[str, Any]) -> str:
         message = messages[kind]
     else:
         message = str(error["msg"]).removeprefix("Value error, ")
+        nested = _NESTED_KEY.match(message)
+        if location in NESTED_SECTIONS and nested:
+            return f"{location}.{nested.group(1)}: {nested.group(2)}"
     return f"{location}: {message}" if location else message
 
 
