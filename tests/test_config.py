@@ -168,3 +168,15 @@ def test_bundled_configs_are_valid() -> None:
     example = load_config(configs_dir() / "example.yaml")
     assert (example.rim_points.count, example.optimizer.budget, example.optimizer.method) == (5, 300, "bamsoo")
     assert (example.gripper.model, example.gripper.preset) == ("sdh", "par")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(path.stem for path in configs_dir().glob("*.yaml")))
+def test_bundled_config_prepares_end_to_end(name: str) -> None:
+    """Every bundled config loads its mesh, decomposition and gripper and finds its rim points."""
+    from quatgrasp.experiment.runner import prepare
+
+    config = load_config(configs_dir() / f"{name}.yaml")
+    prepared = prepare(config)
+    assert prepared.rim_points.shape == (config.rim_points.count, 3)
+    assert len(prepared.grasp_object.parts) >= 1
