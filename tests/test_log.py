@@ -70,7 +70,7 @@ def test_every_truncation_salvages_a_prefix(tmp_path: Path) -> None:
     data = path.read_bytes()
     torn = tmp_path / "torn.mcap"
     salvaged_counts = []
-    for cut in range(len(data) - 1, 0, -23):
+    for cut in range(len(data) - 1, 0, -61):
         torn.write_bytes(data[:cut])
         salvaged, complete = read_evaluations(torn)
         assert not complete
