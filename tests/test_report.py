@@ -251,7 +251,8 @@ def test_mujoco_render_and_depth_composite(tiny_scene: GraspScene) -> None:
         pytest.skip(f"no OpenGL context: {error}")
     view = View((0.0, 0.0, 0.06), 0.4, 200.0, -25.0)
     with renderer:
-        rgb, depth = renderer.render(tiny_scene, view)
+        rgb, depth = renderer.render(tiny_scene, view, with_depth=True)
+        assert renderer.render(tiny_scene, view)[1] is None
     assert rgb.shape == (120, 160, 3) and depth.shape == (120, 160)
     assert rgb.std() > 5 and np.isfinite(depth).all()
     assert 0.2 < depth[60, 80] < 0.4  # the centre pixel sees the object, about 0.4 m minus its half-width away

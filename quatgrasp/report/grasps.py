@@ -201,7 +201,7 @@ def _draw_mujoco(gl: MujocoRenderer, best: BestGrasps, run: RunData, pictures: G
         rgb, _ = gl.render(best.scenes[rim_index], best.views[rim_index])
         pictures.grasps[rim_index] = Picture(png_bytes(rgb),
                                              _caption(rim_index, run.rim_summary(rim_index), record))
-        rgb, depth = gl.render(best.anchored[rim_index], best.overall)
+        rgb, depth = gl.render(best.anchored[rim_index], best.overall, with_depth=True)
         overview_images.append(rgb)
         overview_depths.append(depth)
     pictures.overview = Picture(png_bytes(composite_by_depth(overview_images, overview_depths)),

@@ -137,13 +137,18 @@ class MujocoRenderer:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def render(self, scene: GraspScene, view: View) -> tuple[np.ndarray, np.ndarray]:
-        """RGB image (h, w, 3) uint8 and depth in metres (h, w) of one scene from one view."""
+    def render(self, scene: GraspScene, view: View, with_depth: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+        """RGB image (h, w, 3) uint8 of one scene from one view, and its depth in metres (h, w) if asked.
+
+        Depth costs a second pass (software GL renders on the CPU), so it is only made for composites.
+        """
         if scene.model is not self.model:
             raise ValueError("this renderer was opened for another model")
         self._renderer.update_scene(scene.data, view.camera())
         _add_contact_markers(self._renderer.scene, scene.contacts)
         rgb = self._renderer.render().copy()
+        if not with_depth:
+            return rgb, None
         self._renderer.enable_depth_rendering()
         try:
             self._renderer.update_scene(scene.data, view.camera())
