@@ -17,8 +17,9 @@ from mcap.reader import make_reader
 from typer.testing import CliRunner
 
 from quatgrasp.cli import app
-from quatgrasp.experiment.log import EVALUATION_TOPIC, EvaluationLog, read_evaluations
+from quatgrasp.experiment.log import EVALUATION_SCHEMA, EVALUATION_TOPIC, EvaluationLog, read_evaluations
 from quatgrasp.experiment.runner import new_run_dir
+from quatgrasp.experiment.summary import GRASP_KEYS
 from quatgrasp.quality import epsilon
 from quatgrasp.resources import model_path
 
@@ -61,6 +62,8 @@ def test_run_logs_every_evaluation_readable_by_the_plain_reader(goblet_config: P
         mine = [record for record in records if record["rim_index"] == rim_index]
         assert [record["iteration"] for record in mine] == list(range(1, 21))
     assert all("contacts" in record and len(record["quaternion"]) == 4 for record in records)
+    assert all(set(EVALUATION_SCHEMA["required"]) <= set(record) for record in records)
+    assert all(set(GRASP_KEYS) <= set(record) for record in records)
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["complete"] is True
     assert [row["evaluations"] for row in summary["rim_points"]] == [20, 20]
