@@ -18,6 +18,7 @@ import numpy as np
 
 from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import quat_conjugate, quat_multiply, quat_to_matrix
+from quatgrasp.objects import GraspObject
 from quatgrasp.report.data import CONFIG_FILE, RunData
 from quatgrasp.report.html import Picture
 from quatgrasp.report.render import (
@@ -58,7 +59,8 @@ def best_record(run: RunData, rim_index: int) -> dict[str, Any] | None:
     return max(records, key=lambda r: float(r["objective"]))
 
 
-def object_triangles(mesh_vertices: np.ndarray, faces: np.ndarray, data: Any, object_body: int) -> np.ndarray:
+def object_triangles(mesh_vertices: np.ndarray, faces: np.ndarray, data: mujoco.MjData,
+                     object_body: int) -> np.ndarray:
     """World-frame triangles (m, 3, 3) of the object mesh at its body's pose in a simulated state."""
     rotation = data.xmat[object_body].reshape(3, 3)
     return (mesh_vertices @ rotation.T + data.xpos[object_body])[faces]
@@ -81,8 +83,8 @@ def _caption(rim_index: int, row: dict[str, Any], record: dict[str, Any]) -> str
 class BestGrasps:
     """The best grasp of each rim point simulated again, with the views to draw them from."""
 
-    grasp_object: Any
-    model: Any
+    grasp_object: GraspObject
+    model: mujoco.MjModel
     object_body: int
     chosen: list[tuple[int, dict[str, Any]]]
     scenes: dict[int, GraspScene]  # as simulated
