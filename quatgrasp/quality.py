@@ -49,6 +49,8 @@ _RANK_TOLERANCE = 1e-9
 _PARALLEL_TOLERANCE = 1e-9
 # The origin counts as outside the hull when farther than this fraction of the largest wrench coordinate.
 _INSIDE_TOLERANCE = 1e-9
+# Wrenches closer than this fraction of the largest coordinate count as one point for qhull.
+_DUPLICATE_TOLERANCE = 1e-9
 # Weight of the "weights sum to one" row in the non-negative least squares for the distance to the hull.
 _SIMPLEX_WEIGHT = 1e4
 
@@ -140,10 +142,21 @@ def _is_degenerate(W: np.ndarray) -> bool:
     return bool(singular[-1] <= _RANK_TOLERANCE * max(singular[0], 1e-300))
 
 
+def _without_near_duplicates(W: np.ndarray) -> np.ndarray:
+    """W without rows closer than a roundoff-sized tolerance to an earlier row.
+
+    Qhull (without joggling) stops with a precision error on points 1e-13 apart, which MuJoCo's repeated
+    contacts produce; dropping them moves the hull by less than the tolerance.
+    """
+    tolerance = _DUPLICATE_TOLERANCE * max(float(np.abs(W).max()), 1e-300)
+    close = np.linalg.norm(W[:, None, :] - W[None, :, :], axis=2) <= tolerance
+    return W[~np.triu(close, 1).any(axis=0)]
+
+
 def _hull(W: np.ndarray) -> ConvexHull | None:
     """Qhull's hull of a full-dimensional W (d >= 2) with scipy's default options, None if qhull fails."""
     try:
-        return ConvexHull(W)
+        return ConvexHull(_without_near_duplicates(W))
     except QhullError:
         return None
 

@@ -156,11 +156,16 @@ def test_zero_and_single_contacts_give_zero() -> None:
     assert volume(one, -one, 0.5, ORIGIN, 1.0) == 0.0
 
 
-def test_duplicated_contacts_do_not_change_epsilon() -> None:
-    points, normals = sphere_grasp(5, seed=11)
+@pytest.mark.parametrize("jitter", [0.0, 1e-15, 1e-13, 1e-11, 1e-8, 1e-6])
+def test_repeated_contacts_do_not_change_epsilon(jitter: float) -> None:
+    """MuJoCo repeats contacts; qhull without joggling fails on points 1e-13 apart unless they are merged."""
+    points, radial = sphere_grasp(5, seed=11)
+    normals = radial + 0.3 * np.random.default_rng(1).normal(size=radial.shape)  # cone frame well defined
     single = epsilon(points, normals, 0.7, ORIGIN, 1.0)
-    doubled = epsilon(np.repeat(points, 3, axis=0), np.repeat(normals, 3, axis=0), 0.7, ORIGIN, 1.0)
-    assert doubled == pytest.approx(single, abs=1e-9)
+    assert single > 0.0
+    noise = jitter * np.random.default_rng(0).normal(size=(2, 15, 3))
+    repeated = epsilon(np.repeat(points, 3, axis=0) + noise[0], np.repeat(normals, 3, axis=0) + noise[1], 0.7, ORIGIN, 1.0)
+    assert repeated == pytest.approx(single, abs=1e-5)
 
 
 # --- wrenches -----------------------------------------------------------------------------------------
