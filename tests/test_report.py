@@ -192,6 +192,15 @@ def test_bad_run_folder_is_one_line_and_exit_2(tmp_path: Path, kind: str) -> Non
     assert len(lines) == 1 and lines[0].startswith("error: ") and str(target) in lines[0]
 
 
+def test_log_of_foreign_messages_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    foreign = [{key: value for key, value in RECORDS[0].items() if key != "objective"}]
+    run_dir = write_run(tmp_path / "foreign", foreign, complete=True, with_summary=False)
+    result = invoke(str(run_dir))
+    assert result.exit_code == 2
+    assert result.stderr.strip() == f"error: {run_dir / 'evaluations.mcap'}: evaluation message 1 lacks objective " \
+                                    "(not a quatgrasp evaluation log?)"
+
+
 def test_unknown_renderer_names_the_option(complete_run: Path) -> None:
     result = invoke(str(complete_run), "--renderer", "povray")
     assert result.exit_code == 2 and "--renderer" in result.stderr

@@ -22,6 +22,8 @@ CONFIG_FILE = "config.yaml"
 LOG_FILE = "evaluations.mcap"
 SUMMARY_FILE = "summary.json"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+# Keys of a logged evaluation the report reads (the log holds more).
+REQUIRED_KEYS = ("rim_index", "iteration", "quaternion", "status", "objective")
 
 
 @dataclass
@@ -158,6 +160,11 @@ def load_run(run_dir: str | Path) -> RunData:
         if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
             raise InputError(f"{log_path}: not an MCAP file")
     records, log_complete = read_evaluations(log_path)
+    for position, record in enumerate(records, start=1):
+        missing = [key for key in REQUIRED_KEYS if key not in record]
+        if missing:
+            raise InputError(f"{log_path}: evaluation message {position} lacks {', '.join(missing)} "
+                             f"(not a quatgrasp evaluation log?)")
     previous = _read_summary(run_dir / SUMMARY_FILE)
     notes: list[str] = []
     if not log_complete:
