@@ -63,7 +63,7 @@ def test_contact_normals_point_into_the_object(square, sdh_box):
 def test_result_carries_the_pose_and_serialises(square):
     assert np.allclose(square.tcp, [0, 0, 0.10])
     assert np.allclose(square.flange_quat, PALM_DOWN)
-    assert np.allclose(square.flange_pos, [-0.01905, 0.0, 0.10 + 0.2071])  # R_x(pi) maps the TCP below the flange
+    assert np.allclose(square.flange_pos, [-0.01905, 0.0, 0.10 + 0.20850])  # R_x(pi) maps the TCP below the flange
     assert square.finger_joints["knuckle"] == pytest.approx(1.571, abs=0.02)
     assert square.finger_joints["finger2_proximal"] < 0.35  # stopped by the box, short of the target
     data = json.loads(json.dumps(square.to_dict(), allow_nan=False))
@@ -89,7 +89,7 @@ def test_closing_on_air_misses_and_is_graded_by_distance(sdh_box):
 def test_approach_path_through_the_object_is_a_collision():
     """Upright hand whose fingers close above the box: free at the pose, but the approach from below hits."""
     obj = box_object()
-    rim = (0.0, 0.0, 0.12 + 0.2071 + 0.01)
+    rim = (0.0, 0.0, 0.12 + 0.2085 + 0.01)
     fixed = GraspSimulator(obj, load_gripper("sdh", "par")).evaluate(rim, UPRIGHT)
     approached = GraspSimulator(obj, load_gripper("sdh", "par"), SimSettings(approach=0.1)).evaluate(rim, UPRIGHT)
     assert fixed.status == "object_missed"

@@ -13,8 +13,8 @@
     actuators). Torque limits: proximal and knuckle 2.1 N m, distal 1.4 N m; joint damping sets the top
     speed near the datasheet's 100 deg/s at the torque limit.
   - Pads 20 mm wide: distal pads rubber (friction 1.0), proximal links plastic (0.4).
-  Collision geoms are group 3, visual geoms group 2. Contacts follow DESIGN.md section 5: condim 6 with a
-  little torsional/rolling friction, solref 0.004, solimp (0.95, 0.99, 0.5 mm), elliptic cones, impratio 10.
+  Collision geoms are group 3, visual geoms group 2. Contacts follow DESIGN.md section 5: condim 6 with
+  torsional/rolling friction on the pads, solref 0.004, solimp (0.95, 0.99, 0.5 mm), elliptic cones, impratio 10.
 -->
 <mujoco model="schunk_sdh2">
   <compiler angle="radian" autolimits="true"/>
@@ -40,10 +40,12 @@
         </default>
       </default>
       <default class="collision">
-        <geom type="box" group="3" condim="6" priority="1" friction="0.4 0.005 0.0001"
+        <geom type="box" group="3" condim="6" priority="1" friction="0.4 0.005 0.0005"
               solref="0.004 1" solimp="0.95 0.99 0.0005" rgba="0.8 0.3 0.2 0.5"/>
+        <!-- rubber pads: torsional 1 cm and rolling 5 mm friction stand in for the pressed 20 mm pad's area
+             (a point contact cannot resist the pivot about the axis through a two-finger pinch) -->
         <default class="pad_rubber">
-          <geom friction="1.0 0.005 0.0001"/>
+          <geom friction="1.0 0.01 0.005"/>
         </default>
       </default>
     </default>
@@ -55,9 +57,9 @@
     <body name="sdh_palm" childclass="sdh">
       <geom class="collision" name="palm" type="cylinder" size="0.045 0.03725" pos="0 0 0.03725" mass="1.029"/>
       <geom class="visual" name="palm_visual" type="cylinder" size="0.045 0.03725" pos="0 0 0.03725"/>
-      <site name="tcp_par" pos="0.01905 0 0.2071" size="0.004" rgba="1 0 0 1" group="4"/>
-      <site name="tcp_cyl" pos="-0.00661 0 0.2086" size="0.004" rgba="1 0 0 1" group="4"/>
-      <site name="tcp_ball" pos="0 0 0.2086" size="0.004" rgba="1 0 0 1" group="4"/>
+      <site name="tcp_par" pos="0.01905 0 0.2085" size="0.004" rgba="1 0 0 1" group="4"/>
+      <site name="tcp_cyl" pos="-0.00678 0 0.21" size="0.004" rgba="1 0 0 1" group="4"/>
+      <site name="tcp_ball" pos="0 0 0.21" size="0.004" rgba="1 0 0 1" group="4"/>
 
       <!-- thumb: fixed knuckle, its local +x points at fingers 2 and 3 -->
       <body name="thumb_knuckle" pos="-0.03811 0 0.0745">
@@ -71,9 +73,9 @@
           <body name="thumb_distal" pos="0 0 0.0865">
             <joint name="thumb_distal" class="distal_joint"/>
             <geom class="collision" name="thumb_distal" size="0.008 0.01 0.03425" pos="-0.002 0 0.03425" mass="0.093"/>
-            <geom class="pad_rubber" name="thumb_pad" size="0.002 0.01 0.028" pos="0.008 0 0.036" mass="0"/>
+            <geom class="pad_rubber" name="thumb_pad" size="0.002 0.01 0.031" pos="0.008 0 0.0375" mass="0"/>
             <geom class="visual" size="0.008 0.01 0.03425" pos="-0.002 0 0.03425"/>
-            <geom class="visual_pad" size="0.002 0.01 0.028" pos="0.008 0 0.036"/>
+            <geom class="visual_pad" size="0.002 0.01 0.031" pos="0.008 0 0.0375"/>
             <geom class="visual" type="cylinder" size="0.0105 0.0105" quat="0.7071068 0.7071068 0 0"/>
           </body>
         </body>
@@ -92,9 +94,9 @@
           <body name="finger2_distal" pos="0 0 0.0865">
             <joint name="finger2_distal" class="distal_joint"/>
             <geom class="collision" name="finger2_distal" size="0.008 0.01 0.03425" pos="-0.002 0 0.03425" mass="0.093"/>
-            <geom class="pad_rubber" name="finger2_pad" size="0.002 0.01 0.028" pos="0.008 0 0.036" mass="0"/>
+            <geom class="pad_rubber" name="finger2_pad" size="0.002 0.01 0.031" pos="0.008 0 0.0375" mass="0"/>
             <geom class="visual" size="0.008 0.01 0.03425" pos="-0.002 0 0.03425"/>
-            <geom class="visual_pad" size="0.002 0.01 0.028" pos="0.008 0 0.036"/>
+            <geom class="visual_pad" size="0.002 0.01 0.031" pos="0.008 0 0.0375"/>
             <geom class="visual" type="cylinder" size="0.0105 0.0105" quat="0.7071068 0.7071068 0 0"/>
           </body>
         </body>
@@ -113,9 +115,9 @@
           <body name="finger3_distal" pos="0 0 0.0865">
             <joint name="finger3_distal" class="distal_joint"/>
             <geom class="collision" name="finger3_distal" size="0.008 0.01 0.03425" pos="-0.002 0 0.03425" mass="0.093"/>
-            <geom class="pad_rubber" name="finger3_pad" size="0.002 0.01 0.028" pos="0.008 0 0.036" mass="0"/>
+            <geom class="pad_rubber" name="finger3_pad" size="0.002 0.01 0.031" pos="0.008 0 0.0375" mass="0"/>
             <geom class="visual" size="0.008 0.01 0.03425" pos="-0.002 0 0.03425"/>
-            <geom class="visual_pad" size="0.002 0.01 0.028" pos="0.008 0 0.036"/>
+            <geom class="visual_pad" size="0.002 0.01 0.031" pos="0.008 0 0.0375"/>
             <geom class="visual" type="cylinder" size="0.0105 0.0105" quat="0.7071068 0.7071068 0 0"/>
           </body>
         </body>
