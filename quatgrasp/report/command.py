@@ -63,8 +63,9 @@ def report_command(
 ) -> None:
     """Summarise a run: a table of the best grasp per rim point, and RUN_DIR/report/index.html with pictures.
 
-    An interrupted run (killed, summary.json missing or stale) is reported from the evaluations in its
-    log and marked INCOMPLETE. The last line of output is the path of index.html (not with --json).
+    A killed run (summary.json missing or stale) is reported from its logged evaluations, as INCOMPLETE.
+
+    The last line of output is the path of index.html (with --json, stdout holds only the JSON).
     """
     check_renderer(renderer)
     from quatgrasp.sweep.report import is_sweep_folder, report_sweep
