@@ -45,3 +45,14 @@ def comparable_rows(rows: list[dict]) -> list[tuple]:
     """The per-rim-point results that must not depend on where the work ran (wall times excluded)."""
     return sorted((row["run"], row["rim_index"], row["status"], row["best_objective"], row["best_epsilon"],
                    row["evaluations"], row["first_success"]) for row in rows)
+
+
+def die_once_then_double(task: tuple[str, int]) -> int:
+    """A task that kills its worker process the first time it sees its marker file missing, then works."""
+    import os
+
+    marker, value = Path(task[0]), task[1]
+    if not marker.exists():
+        marker.write_text("died once")
+        os._exit(1)
+    return 2 * value

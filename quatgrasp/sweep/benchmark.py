@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
@@ -23,18 +25,32 @@ from quatgrasp.sweep.executors import LocalExecutor
 from quatgrasp.sweep.spec import load_sweep
 
 
-def measure(runs: int, budget: int, workers: int, base: Path) -> float:
-    """Wall time (s) of a fresh sweep of `runs` seeds of `base` at `budget` on `workers` local processes."""
+@dataclass(frozen=True)
+class Measurement:
+    """Wall time of one sweep and the CPU time its parent and its worker processes used."""
+
+    wall_s: float
+    parent_cpu_s: float
+    workers_cpu_s: float
+
+
+def measure(runs: int, budget: int, workers: int, base: Path) -> Measurement:
+    """Time a fresh sweep of `runs` seeds of `base` at `budget` on `workers` local processes."""
+    children_before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    parent_before = time.process_time()
     with tempfile.TemporaryDirectory(prefix="quatgrasp-speedup-") as folder:
+        started = time.perf_counter()
         sweep_file = Path(folder) / "speedup.yaml"
         sweep_file.write_text(yaml.safe_dump({
             "name": "speedup", "base": str(base), "matrix": {"optimizer.seed": list(range(runs))},
             "set": {"optimizer.budget": budget}}), encoding="utf-8")
         spec = load_sweep(sweep_file)
-        started = time.perf_counter()
         with LocalExecutor(workers, initializer=ignore_interrupts) as executor:
             run_sweep(spec, Path(folder) / "out", executor)
-        return time.perf_counter() - started
+        wall = time.perf_counter() - started
+    children_after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    workers_cpu = sum(getattr(children_after, key) - getattr(children_before, key) for key in ("ru_utime", "ru_stime"))
+    return Measurement(wall, time.process_time() - parent_before, workers_cpu)
 
 
 def main() -> None:
@@ -48,9 +64,11 @@ def main() -> None:
     times = {}
     for workers in arguments.workers:
         load = os.getloadavg()[0]
-        times[workers] = measure(arguments.runs, arguments.budget, workers, arguments.base)
-        print(f"{workers} worker(s): {times[workers]:.1f} s for {arguments.runs} runs x budget {arguments.budget} "
-              f"(load average before: {load:.2f})", flush=True)
+        result = measure(arguments.runs, arguments.budget, workers, arguments.base)
+        times[workers] = result.wall_s
+        print(f"{workers} worker(s): {result.wall_s:.1f} s wall for {arguments.runs} runs x budget "
+              f"{arguments.budget}; CPU: parent {result.parent_cpu_s:.1f} s, workers {result.workers_cpu_s:.1f} s "
+              f"(load average before: {load:.2f} on {os.cpu_count()} cores)", flush=True)
     first = arguments.workers[0]
     for workers in arguments.workers[1:]:
         print(f"speed-up {workers} vs {first} worker(s): {times[first] / times[workers]:.2f}x")
