@@ -174,26 +174,34 @@ def _distance_to_hull(W: np.ndarray) -> float:
     return float(np.linalg.norm(W.T @ weights) / weights.sum())
 
 
+def _quality(W: np.ndarray, with_volume: bool) -> tuple[float, float]:
+    """(signed epsilon, hull volume) of a validated W; the volume is NaN unless ``with_volume``."""
+    if len(W) == 0:
+        return 0.0, 0.0
+    if W.shape[1] == 1:
+        return float(min(W.max(), -W.min())), float(W.max() - W.min())
+    # Outside: a least-squares problem answers, far cheaper than the hull (most grasps lack closure).
+    distance = _distance_to_hull(W)
+    outside = distance > _INSIDE_TOLERANCE * max(float(np.abs(W).max()), 1e-300)
+    if outside and not with_volume:
+        return -distance, float("nan")
+    hull = None if _is_degenerate(W) else _hull(W)
+    hull_volume = 0.0 if hull is None else float(hull.volume)
+    if outside:
+        return -distance, hull_volume
+    if hull is None:
+        return 0.0, hull_volume
+    # Qhull facets: a . x + b <= 0 inside, |a| = 1, so -b is the origin's signed distance inside each plane.
+    return max(float(np.min(-hull.equations[:, -1])), 0.0), hull_volume
+
+
 def epsilon_from_wrenches(wrenches: ArrayLike) -> float:
     """Signed L1 (Ferrari-Canny) quality of a wrench set (m, d): > 0 exactly when the origin is strictly inside.
 
     Inside: radius of the largest origin-centred ball in the hull. Outside: minus the distance from the
     origin to the hull. Origin in a degenerate (flat) hull, or no wrench: 0.0. Never raises on geometry.
     """
-    W = _as_wrenches(wrenches)
-    if len(W) == 0:
-        return 0.0
-    if W.shape[1] == 1:
-        return float(min(W.max(), -W.min()))
-    # Outside: a least-squares problem answers, far cheaper than the hull (most grasps lack closure).
-    distance = _distance_to_hull(W)
-    if distance > _INSIDE_TOLERANCE * max(float(np.abs(W).max()), 1e-300):
-        return -distance
-    hull = None if _is_degenerate(W) else _hull(W)
-    if hull is None:
-        return 0.0
-    # Qhull facets: a . x + b <= 0 inside, |a| = 1, so -b is the origin's signed distance inside each plane.
-    return max(float(np.min(-hull.equations[:, -1])), 0.0)
+    return _quality(_as_wrenches(wrenches), with_volume=False)[0]
 
 
 def volume_from_wrenches(wrenches: ArrayLike) -> float:
@@ -205,6 +213,11 @@ def volume_from_wrenches(wrenches: ArrayLike) -> float:
         return float(W.max() - W.min())
     hull = None if _is_degenerate(W) else _hull(W)
     return 0.0 if hull is None else float(hull.volume)
+
+
+def epsilon_and_volume_from_wrenches(wrenches: ArrayLike) -> tuple[float, float]:
+    """Both qualities of a wrench set from one hull: half the cost of the two calls when both are wanted."""
+    return _quality(_as_wrenches(wrenches), with_volume=True)
 
 
 def epsilon(
@@ -229,6 +242,18 @@ def volume(
 ) -> float:
     """Volume of the grasp wrench space of a grasp given its contacts (see ``volume_from_wrenches``)."""
     return volume_from_wrenches(grasp_wrenches(points, normals, mu, center, torque_scale, edges))
+
+
+def epsilon_and_volume(
+    points: ArrayLike,
+    normals: ArrayLike,
+    mu: ArrayLike | float,
+    center: ArrayLike,
+    torque_scale: float,
+    edges: int = 8,
+) -> tuple[float, float]:
+    """(signed epsilon, volume) of a grasp from one hull (see ``epsilon_and_volume_from_wrenches``)."""
+    return epsilon_and_volume_from_wrenches(grasp_wrenches(points, normals, mu, center, torque_scale, edges))
 
 
 def torque_scale_for(mesh_vertices: ArrayLike, center: ArrayLike) -> float:

@@ -15,6 +15,8 @@ from scipy.spatial.transform import Rotation
 from quatgrasp.errors import InputError
 from quatgrasp.quality import (
     epsilon,
+    epsilon_and_volume,
+    epsilon_and_volume_from_wrenches,
     epsilon_from_wrenches,
     grasp_wrenches,
     merge_contacts,
@@ -285,6 +287,17 @@ def test_the_epsilon_ball_fits_under_every_support_plane(seed: int, count: int, 
         assert support.min() >= value - 1e-9
     else:
         assert value <= 0.0
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("flip", [1.0, -1.0])
+def test_epsilon_and_volume_together_equal_the_separate_calls(seed: int, flip: float) -> None:
+    points, normals = sphere_grasp(4, seed)
+    normals = flip * normals + 0.5 * np.random.default_rng(seed).normal(size=normals.shape)
+    args = (points, normals, 0.6, ORIGIN, 1.0)
+    assert epsilon_and_volume(*args) == (epsilon(*args), volume(*args))
+    for W in (np.zeros((0, 3)), np.array([[-1.0], [2.0]]), np.eye(6), np.vstack([np.eye(6), -np.eye(6)])):
+        assert epsilon_and_volume_from_wrenches(W) == (epsilon_from_wrenches(W), volume_from_wrenches(W))
 
 
 # --- merging duplicate contacts -----------------------------------------------------------------------
