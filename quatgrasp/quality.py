@@ -70,7 +70,9 @@ def _as_contacts(
     lengths = np.linalg.norm(normals, axis=1)
     if (lengths < 1e-12).any():
         raise InputError("normals: a contact normal has zero length")
-    mu = np.broadcast_to(np.asarray(mu, dtype=float), (len(points),)) if np.ndim(mu) == 0 else np.asarray(mu, float)
+    mu = np.asarray(mu, dtype=float)
+    if mu.ndim == 0:
+        mu = np.full(len(points), float(mu))
     if mu.shape != (len(points),):
         raise InputError(f"mu: expected a number or shape ({len(points)},), got {mu.shape}")
     if not np.isfinite(mu).all() or (mu < 0).any():
@@ -161,16 +163,20 @@ def _hull(W: np.ndarray) -> ConvexHull | None:
         return None
 
 
-def _distance_to_hull(W: np.ndarray) -> float:
+def _distance_to_hull(W: np.ndarray) -> float | None:
     """Euclidean distance from the origin to conv(W): the minimum-norm convex combination of the rows.
 
     Non-negative least squares with a heavily weighted "weights sum to one" row; dividing the combination
     by its weight sum makes the answer a point of the hull, exact once the active rows are found.
+    None if the solver runs out of iterations (not seen in practice; the caller falls back to the facets).
     """
     system = np.vstack([W.T, np.full((1, len(W)), _SIMPLEX_WEIGHT)])
     target = np.zeros(W.shape[1] + 1)
     target[-1] = _SIMPLEX_WEIGHT
-    weights, _ = nnls(system, target)
+    try:
+        weights, _ = nnls(system, target, maxiter=50 * len(W))
+    except RuntimeError:
+        return None
     return float(np.linalg.norm(W.T @ weights) / weights.sum())
 
 
@@ -182,7 +188,7 @@ def _quality(W: np.ndarray, with_volume: bool) -> tuple[float, float]:
         return float(min(W.max(), -W.min())), float(W.max() - W.min())
     # Outside: a least-squares problem answers, far cheaper than the hull (most grasps lack closure).
     distance = _distance_to_hull(W)
-    outside = distance > _INSIDE_TOLERANCE * max(float(np.abs(W).max()), 1e-300)
+    outside = distance is not None and distance > _INSIDE_TOLERANCE * max(float(np.abs(W).max()), 1e-300)
     if outside and not with_volume:
         return -distance, float("nan")
     hull = None if _is_degenerate(W) else _hull(W)
@@ -192,7 +198,10 @@ def _quality(W: np.ndarray, with_volume: bool) -> tuple[float, float]:
     if hull is None:
         return 0.0, hull_volume
     # Qhull facets: a . x + b <= 0 inside, |a| = 1, so -b is the origin's signed distance inside each plane.
-    return max(float(np.min(-hull.equations[:, -1])), 0.0), hull_volume
+    nearest_offset = float(np.min(-hull.equations[:, -1]))
+    if distance is None:  # solver failure: the most violated facet plane bounds the distance from below
+        return nearest_offset, hull_volume
+    return max(nearest_offset, 0.0), hull_volume
 
 
 def epsilon_from_wrenches(wrenches: ArrayLike) -> float:

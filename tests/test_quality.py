@@ -12,6 +12,7 @@ from hypothesis.extra.numpy import arrays
 from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
+from quatgrasp import quality
 from quatgrasp.errors import InputError
 from quatgrasp.quality import (
     epsilon,
@@ -106,6 +107,16 @@ def test_origin_outside_gives_minus_its_distance_to_the_hull() -> None:
     assert epsilon_from_wrenches(cube) == pytest.approx(1.0, abs=1e-12)
 
 
+def test_facets_decide_when_the_distance_solver_gives_up(monkeypatch: pytest.MonkeyPatch) -> None:
+    def exhausted(*args, **kwargs):
+        raise RuntimeError("Maximum number of iterations reached.")
+
+    monkeypatch.setattr(quality, "nnls", exhausted)
+    cube = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3)).reshape(3, -1).T
+    assert epsilon_from_wrenches(cube) == pytest.approx(1.0, abs=1e-12)
+    assert epsilon_from_wrenches(cube + [1.5, 0.0, 0.0]) == pytest.approx(-0.5, abs=1e-12)
+
+
 def test_all_fingers_pushing_one_way_is_minus_one() -> None:
     """Every wrench has f_z = -1 (a flat hull); the nearest one is a pure normal push through the centre."""
     points = np.array([[0.0, 0.0, 0.1], [0.03, 0.0, 0.1], [0.0, 0.03, 0.1], [-0.02, -0.02, 0.1]])
@@ -166,7 +177,8 @@ def test_repeated_contacts_do_not_change_epsilon(jitter: float) -> None:
     single = epsilon(points, normals, 0.7, ORIGIN, 1.0)
     assert single > 0.0
     noise = jitter * np.random.default_rng(0).normal(size=(2, 15, 3))
-    repeated = epsilon(np.repeat(points, 3, axis=0) + noise[0], np.repeat(normals, 3, axis=0) + noise[1], 0.7, ORIGIN, 1.0)
+    repeated_points = np.repeat(points, 3, axis=0) + noise[0]
+    repeated = epsilon(repeated_points, np.repeat(normals, 3, axis=0) + noise[1], 0.7, ORIGIN, 1.0)
     assert repeated == pytest.approx(single, abs=1e-5)
 
 
@@ -209,9 +221,9 @@ def test_scaling_the_object_with_its_torque_scale_leaves_epsilon_unchanged() -> 
     center = np.array([0.1, -0.2, 0.3])
     base = epsilon(points + center, normals, 0.6, center, torque_scale_for(points + center, center))
     scaled = 0.037 * (points + center)
-    assert epsilon(scaled, normals, 0.6, 0.037 * center, torque_scale_for(scaled, 0.037 * center)) == pytest.approx(
-        base, abs=1e-9
-    )
+    scaled_center = 0.037 * center
+    scaled_value = epsilon(scaled, normals, 0.6, scaled_center, torque_scale_for(scaled, scaled_center))
+    assert scaled_value == pytest.approx(base, abs=1e-9)
 
 
 # --- properties ---------------------------------------------------------------------------------------
@@ -305,7 +317,9 @@ def test_epsilon_and_volume_together_equal_the_separate_calls(seed: int, flip: f
 
 def test_merge_contacts_joins_near_duplicates_and_keeps_opposite_sides_of_a_wall() -> None:
     up, down = [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]
-    points = np.array([[0.0, 0.0, 0.0], [0.0005, 0.0, 0.0], [0.0, 0.0, 0.003], [0.05, 0.0, 0.0], [0.0, 0.0004, 0.0]])
+    points = np.array(
+        [[0.0, 0.0, 0.0], [0.0005, 0.0, 0.0], [0.0, 0.0, 0.003], [0.05, 0.0, 0.0], [0.0, 0.0004, 0.0]]
+    )
     normals = np.array([up, up, down, up, up])
     mu = np.array([0.4, 0.6, 1.0, 1.0, 0.5])
     merged_points, merged_normals, merged_mu = merge_contacts(points, normals, mu, tol=0.001)
