@@ -184,3 +184,14 @@ def test_an_object_mujoco_cannot_build_is_an_input_error():
     obj.parts = [flat]
     with pytest.raises(InputError, match="object 'box'.*cannot compile"):
         GraspSimulator(obj, load_gripper("sdh", "par"))
+
+
+def test_render_groups_separate_visual_hand_from_collision(sdh_box):
+    from quatgrasp.sim import HAND_COLLISION_GROUP, HAND_VISUAL_GROUP, OBJECT_GROUP
+
+    model, index = sdh_box.model, sdh_box.index
+    in_hand = model.body_rootid[model.geom_bodyid] == index.hand_body
+    collides = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+    assert set(model.geom_group[in_hand & collides]) == {HAND_COLLISION_GROUP}
+    assert set(model.geom_group[in_hand & ~collides]) == {HAND_VISUAL_GROUP}
+    assert set(model.geom_group[index.object_geoms]) == {OBJECT_GROUP}

@@ -20,6 +20,12 @@ OBJECT_BODY = "object"
 TARGET_BODY = "hand_target"
 TABLE_GEOM = "table"
 
+# geom groups a renderer can switch (MjvOption.geomgroup): show TABLE, OBJECT and HAND_VISUAL for pictures
+TABLE_GROUP = 0
+OBJECT_GROUP = 1
+HAND_VISUAL_GROUP = 2  # the gripper MJCF's visual geoms
+HAND_COLLISION_GROUP = 3  # the gripper MJCF's collision geoms
+
 # DESIGN.md 5: stiff, hard contacts so thin walls are not pushed through at 2 ms steps.
 CONTACT_SOLREF = (0.004, 1.0)
 CONTACT_SOLIMP = (0.95, 0.99, 0.0005, 0.5, 2.0)
@@ -72,7 +78,7 @@ def _object_spec(spec: mujoco.MjSpec, obj, friction: float) -> None:
             solref=CONTACT_SOLREF,
             solimp=CONTACT_SOLIMP,
             rgba=[0.85, 0.75, 0.55, 1.0],
-            group=1,
+            group=OBJECT_GROUP,
         )
 
 
@@ -112,7 +118,7 @@ def build_scene(obj, gripper: Gripper, timestep: float, impratio: float, weld_ti
     spec.worldbody.add_geom(
         name=TABLE_GEOM, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 0.05],
         pos=[0.0, 0.0, float(obj.table_z)], friction=[float(obj.friction), 0.005, 0.0001],
-        solref=CONTACT_SOLREF, solimp=CONTACT_SOLIMP, rgba=[0.7, 0.7, 0.72, 1.0],
+        solref=CONTACT_SOLREF, solimp=CONTACT_SOLIMP, rgba=[0.7, 0.7, 0.72, 1.0], group=TABLE_GROUP,
     )
     spec.worldbody.add_light(pos=[0.0, 0.0, 2.0], dir=[0.0, 0.0, -1.0], diffuse=[0.8, 0.8, 0.8])
     _object_spec(spec, obj, float(obj.friction))
