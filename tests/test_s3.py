@@ -70,7 +70,7 @@ def test_vectorised_over_leading_axes():
 @given(quaternions)
 def test_canonical_form_is_in_the_so3_chart_half_and_same_rotation(q):
     c = canonicalize(q)
-    assert to_hyperspherical(c)[0] < np.pi
+    assert to_hyperspherical(c)[0] <= np.pi  # < pi but for rounding when |(x, y, z)| ~ 1e-300
     assert np.array_equal(canonicalize(-q), c)
     assert rotation_angle(c, q) < 1e-7
 

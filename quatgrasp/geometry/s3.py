@@ -43,6 +43,7 @@ def to_hyperspherical(q: np.ndarray) -> np.ndarray:
     v = np.hypot(x, yz)
     arc_phi = np.arctan2(v, w)
     phi = np.where(negative, TWO_PI - arc_phi, arc_phi)
+    phi = np.where(phi >= TWO_PI, 0.0, phi)  # 2pi - (a tiny arc) rounds to 2pi: that point is phi = 0
     psi = np.where(v > 0.0, np.arctan2(yz, sign * x), 0.0)
     theta = np.where(yz > 0.0, np.arctan2(sign * z, sign * y), 0.0)
     return np.stack([phi, psi, theta], axis=-1)
