@@ -30,7 +30,8 @@ Conventions (Ferrari & Canny 1992, Miller & Allen's GraspIt!; DESIGN.md section 
 Order of work: the distance to the hull by non-negative least squares (cheap; it settles every grasp
 without closure), then, only when the origin is in the hull, rank deficiency from the singular values of
 the centred wrenches, then qhull without joggling ("QJ" would invent a full-dimensional hull) for the
-facets; a remaining ``QhullError`` counts as degenerate.
+facets, after dropping wrenches within 1e-9 (relative) of another (qhull fails on MuJoCo's repeated
+contacts otherwise); a remaining ``QhullError`` counts as degenerate.
 """
 
 from __future__ import annotations
