@@ -118,6 +118,8 @@ def test_options_and_methods_are_checked():
         maximize(Recorder(), "bamsoo", budget=5, kernel="matern")
     with pytest.raises(InputError, match="eta"):
         maximize(Recorder(), "bamsoo", budget=5, eta=1.5)
+    with pytest.raises(InputError, match="kappa"):
+        maximize(Recorder(), "bamsoo", budget=5, kappa="wide")
     with pytest.raises(InputError, match="h_max"):
         maximize(Recorder(), "soo", budget=5, h_max="log")
     with pytest.raises(InputError, match="budget"):

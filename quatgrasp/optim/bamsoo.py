@@ -41,8 +41,8 @@ def run_bamsoo(
 ) -> None:
     """BaMSOO on the chart partition with a GP on `kernel`; stops when the objective's budget is spent."""
     check_split(split)
-    if not 0 < eta < 1:
-        raise InputError(f"eta: must be in (0, 1), got {eta}")
+    if not (isinstance(eta, (int, float)) and not isinstance(eta, bool) and 0 < eta < 1):
+        raise InputError(f"eta: must be a number in (0, 1), got {eta!r}")
     if not (isinstance(max_nodes_per_evaluation, int) and max_nodes_per_evaluation > 0):
         raise InputError(f"max_nodes_per_evaluation: expected a positive integer, got {max_nodes_per_evaluation!r}")
     gp = GaussianProcess(kernel, kappa=kappa, jitter=jitter, capacity=objective.budget)

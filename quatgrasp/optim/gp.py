@@ -21,6 +21,10 @@ from quatgrasp.geometry.s3 import canonicalize, to_hyperspherical
 KERNELS = ("quaternion", "chart")
 
 
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
+
+
 def _solve_lower(L: np.ndarray, b: np.ndarray, transpose: bool = False) -> np.ndarray:
     """Solve L x = b (or L^T x = b) for lower-triangular, Fortran-ordered L; b (t,) or (t, m).
 
@@ -42,10 +46,10 @@ class GaussianProcess:
                  capacity: int = 300) -> None:
         if kernel not in KERNELS:
             raise InputError(f"kernel: unknown kernel '{kernel}' (expected one of {', '.join(KERNELS)})")
-        if not kappa > 0:
-            raise InputError(f"kappa: must be positive, got {kappa}")
-        if not 0 < jitter < 1:
-            raise InputError(f"jitter: must be in (0, 1), got {jitter}")
+        if not (_is_number(kappa) and kappa > 0):
+            raise InputError(f"kappa: must be a positive number, got {kappa!r}")
+        if not (_is_number(jitter) and 0 < jitter < 1):
+            raise InputError(f"jitter: must be a number in (0, 1), got {jitter!r}")
         self.kernel = kernel
         self.kappa = float(kappa)
         self.jitter = float(jitter)
