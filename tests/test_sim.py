@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 import trimesh
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from quatgrasp.errors import InputError
@@ -195,3 +195,16 @@ def test_render_groups_separate_visual_hand_from_collision(sdh_box):
     assert set(model.geom_group[in_hand & collides]) == {HAND_COLLISION_GROUP}
     assert set(model.geom_group[in_hand & ~collides]) == {HAND_VISUAL_GROUP}
     assert set(model.geom_group[index.object_geoms]) == {OBJECT_GROUP}
+
+
+@settings(max_examples=15, deadline=None)
+@given(q=st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(lambda v: np.linalg.norm(v) > 0.1),
+       rim=st.lists(st.floats(-0.2, 0.2), min_size=3, max_size=3))
+def test_the_tcp_is_placed_at_the_rim_point_with_the_flange_at_q(sdh_box, q, rim):
+    point = np.array(rim) + [0.0, 0.0, 0.6]  # in the air: nothing to hit, the episode is a quick miss
+    start = sdh_box.final_state(point, q, "initial")
+    model, index = sdh_box.model, sdh_box.index
+    tcp = start.site_xpos[model.site("hand/tcp_par").id]
+    assert np.allclose(tcp, point, atol=1e-5)  # the box settles by microns: its frame is the world's
+    unit = np.asarray(q) / np.linalg.norm(q)
+    assert abs(abs(np.dot(start.xquat[index.hand_body], unit)) - 1.0) < 1e-9
