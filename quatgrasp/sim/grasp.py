@@ -82,7 +82,8 @@ class SimSettings:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
                 raise InputError(f"sim.{name}: must be a finite number >= 0, got {value!r}")
-        if self.rim_radius is not None and not (np.isfinite(self.rim_radius) and self.rim_radius > 0):
+        radius = self.rim_radius
+        if radius is not None and not (isinstance(radius, (int, float)) and np.isfinite(radius) and radius > 0):
             raise InputError(f"sim.rim_radius: must be > 0 or null, got {self.rim_radius!r}")
         if not (isinstance(self.cone_edges, int) and self.cone_edges >= 3):
             raise InputError(f"sim.cone_edges: must be an integer >= 3, got {self.cone_edges!r}")
