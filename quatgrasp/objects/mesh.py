@@ -66,9 +66,11 @@ def _check_options(path: Path, scale: float, up_axis: str, mass: float | None, d
         raise InputError(f"{path}: up_axis must be 'auto' or one of x, y, z, -x, -y, -z; got {up_axis!r}")
     if mass is not None and density is not None:
         raise InputError(f"{path}: give mass or density, not both")
-    for label, value in (("mass", mass), ("density", density), ("friction", friction)):
+    for label, value in (("mass", mass), ("density", density)):
         if value is not None and not (np.isfinite(value) and value > 0):
             raise InputError(f"{path}: {label} must be a positive number, got {value!r}")
+    if not (np.isfinite(friction) and friction >= 0):  # 0 is a frictionless object, still scoreable
+        raise InputError(f"{path}: friction must be a number >= 0, got {friction!r}")
 
 
 def _read_raw(path: Path) -> trimesh.Trimesh:
