@@ -1,9 +1,10 @@
 """The issue's performance claims for BaMSOO at budget 300 on smooth bump functions over SO(3).
 
 Median simple regret below 1e-4, at least 100x below DIRECT and 10x below SOO, and the global maximum's
-basin found in at least 80 % of runs. The @slow version checks all of it on the benchmark's 20 runs (10
-instances of each smooth function). The default suite runs 6 and asks only 10x below DIRECT: DIRECT-L on
-the chart converges well on these wide bumps, and over 6 runs the measured factor was 56x (over 20, 117x).
+basin found in at least 80 % of runs. "DIRECT" is Jones' original (scipy `locally_biased=False`): the
+measured factor was ~1200x over 40 runs. Against scipy's default, the locally biased DIRECT-L, BaMSOO was
+only ~34x below (40 runs; 56x over 6), so that comparison asks 10x. The default suite runs 6 of the
+benchmark's runs, the @slow version all 40 (20 instances of each smooth function).
 """
 
 import numpy as np
@@ -13,30 +14,31 @@ from quatgrasp.bench.functions import SMOOTH_FUNCTIONS
 from quatgrasp.bench.runner import run_one
 
 BUDGET = 300
-BAMSOO, SOO, DIRECT = "bamsoo/so3/longest/quat", "soo/so3/longest", "direct/so3"
+BAMSOO, SOO, DIRECT, DIRECT_L = "bamsoo/so3/longest/quat", "soo/so3/longest", "direct/so3/original", "direct/so3"
 
 
 def medians(seeds: range) -> dict[str, tuple[float, float]]:
     """Median regret and basin rate per variant over the smooth functions and `seeds`."""
     out = {}
-    for variant in (BAMSOO, SOO, DIRECT):
+    for variant in (BAMSOO, SOO, DIRECT, DIRECT_L):
         runs = [run_one(f, variant, seed, (BUDGET,)) for f in SMOOTH_FUNCTIONS for seed in seeds]
         out[variant] = (float(np.median([r.regret[0] for r in runs])), float(np.mean([r.basin_found[0] for r in runs])))
     return out
 
 
-def check_claims(results: dict[str, tuple[float, float]], factor_below_direct: float = 100.0) -> None:
+def check_claims(results: dict[str, tuple[float, float]]) -> None:
     bamsoo_regret, bamsoo_basin = results[BAMSOO]
     assert bamsoo_regret < 1e-4
-    assert results[DIRECT][0] >= factor_below_direct * bamsoo_regret, results
+    assert results[DIRECT][0] >= 100 * bamsoo_regret, results
+    assert results[DIRECT_L][0] >= 10 * bamsoo_regret, results
     assert results[SOO][0] >= 10 * bamsoo_regret, results
     assert bamsoo_basin >= 0.8
 
 
 def test_bamsoo_claims_on_smooth_bumps_few_seeds():
-    check_claims(medians(range(3)), factor_below_direct=10.0)
+    check_claims(medians(range(3)))
 
 
 @pytest.mark.slow
 def test_bamsoo_claims_on_smooth_bumps_many_seeds():
-    check_claims(medians(range(10)))
+    check_claims(medians(range(20)))

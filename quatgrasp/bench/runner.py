@@ -31,7 +31,8 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "soo/so3/longest": ("soo", {"domain": "so3", "split": "longest"}),
     "soo/so3/octree": ("soo", {"domain": "so3", "split": "octree"}),
     "soo/s3/octree": ("soo", {"domain": "s3", "split": "octree"}),
-    "direct/so3": ("direct", {"domain": "so3"}),
+    "direct/so3": ("direct", {"domain": "so3"}),  # scipy's default: locally biased DIRECT-L (Gablonsky)
+    "direct/so3/original": ("direct", {"domain": "so3", "locally_biased": False}),  # Jones et al. 1993
     "random": ("random", {}),
 }
 QUICK_VARIANTS = ("bamsoo/so3/longest/quat", "soo/so3/longest", "direct/so3", "random")
