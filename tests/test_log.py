@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
+from quatgrasp.errors import InputError
 from quatgrasp.experiment.log import (CONFIG_METADATA, EVALUATION_TOPIC, POSE_TOPIC, EvaluationLog,
                                       read_evaluations)
 from quatgrasp.experiment.summary import summarize, write_summary
@@ -77,6 +78,16 @@ def test_every_truncation_salvages_a_prefix(tmp_path: Path) -> None:
         assert salvaged == records[: len(salvaged)]
         salvaged_counts.append(len(salvaged))
     assert max(salvaged_counts) == len(records) and min(salvaged_counts) == 0
+
+
+def test_missing_or_foreign_files_are_named(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="absent.mcap: evaluation log not found"):
+        read_evaluations(tmp_path / "absent.mcap")
+    (tmp_path / "notes.mcap").write_text("not a log")
+    with pytest.raises(InputError, match="notes.mcap: not an MCAP file"):
+        read_evaluations(tmp_path / "notes.mcap")
+    (tmp_path / "empty.mcap").write_bytes(b"")
+    assert read_evaluations(tmp_path / "empty.mcap") == ([], False)
 
 
 def test_unfinished_writer_is_salvaged(tmp_path: Path) -> None:

@@ -27,6 +27,7 @@ POSE_TOPIC = "/quatgrasp/gripper_pose"
 POSE_SCHEMA_NAME = "foxglove.PoseInFrame"
 CONFIG_METADATA = "quatgrasp.config"
 RUN_METADATA = "quatgrasp.run"
+MCAP_MAGIC = b"\x89MCAP0\r\n"
 # The frame the poses are expressed in: the object's frame (z up, metres), as in quatgrasp.sim.
 OBJECT_FRAME = "object"
 
@@ -185,6 +186,12 @@ def read_evaluations(path: Path) -> tuple[list[dict[str, Any]], bool]:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: evaluation log not found")
+    with open(path, "rb") as stream:
+        magic = stream.read(len(MCAP_MAGIC))
+    if len(magic) < len(MCAP_MAGIC) and MCAP_MAGIC.startswith(magic):
+        return [], False  # killed before the header reached the disk
+    if magic != MCAP_MAGIC:
+        raise InputError(f"{path}: not an MCAP file")
     finished, complete = _finished_and_complete(path)
     records: list[dict[str, Any]] = []
     with open(path, "rb") as stream:
