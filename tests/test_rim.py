@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import trimesh
@@ -10,7 +12,7 @@ from hypothesis import strategies as st
 from scipy.spatial.distance import pdist
 
 from quatgrasp.errors import InputError
-from quatgrasp.objects import bundled_object, load_object, sample_rim_points, validate_rim_points
+from quatgrasp.objects import GraspObject, bundled_object, load_object, sample_rim_points, validate_rim_points
 from quatgrasp.objects.procedural import BUNDLED
 from quatgrasp.objects.rim import farthest_point_sampling, rim_candidates
 
@@ -90,9 +92,9 @@ def test_box_lip_points_lie_on_the_top_face(size, seed, count):
         assert len(np.unique(points.round(9), axis=0)) == count
 
 
-def _as_object(mesh: trimesh.Trimesh):
-    from quatgrasp.objects.model import GraspObject
-    return GraspObject(name="box", path=__import__("pathlib").Path("box.stl"), mesh=mesh,
+def _as_object(mesh: trimesh.Trimesh) -> GraspObject:
+    """A GraspObject around `mesh` without loading a file (rim candidates need only the mesh)."""
+    return GraspObject(name="box", path=Path("box.stl"), mesh=mesh,
                        parts=[mesh], mass=1.0, friction=0.8, center_of_mass=np.zeros(3),
                        inertia=np.eye(3), r_max=1.0, table_z=float(mesh.bounds[0, 2]))
 

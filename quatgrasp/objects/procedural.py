@@ -17,6 +17,11 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from quatgrasp.objects.decompose import (DEFAULT_SEED, DEFAULT_THRESHOLD, decomposition_key, precomputed_path,
+                                         run_coacd, save_parts)
+from quatgrasp.objects.mesh import load_object
+from quatgrasp.resources import models_dir
+
 SEGMENTS = 48  # facets around the axis: a 9 cm bowl gets ~6 mm between vertices, STL files stay small
 
 
@@ -216,32 +221,26 @@ BUNDLED: dict[str, Goblet | Pan | Mug | Bowl] = {
 def generate_bundled(out_dir: Path | None = None, decompose: bool = True) -> dict[str, dict[str, float]]:
     """Write every bundled object's STL (and, if `decompose`, its `<name>.parts.npz`) into `out_dir`.
 
-    Deterministic: the same code writes the same bytes. Returns per object the part count, file sizes
-    (bytes) and decomposition time (s), as a record for the README.
+    Deterministic: the same code writes the same STL bytes. Returns per object its face count, file sizes
+    (bytes), part count and decomposition time (s): the figures quoted in the README.
     """
-    from quatgrasp.objects.decompose import (DEFAULT_SEED, DEFAULT_THRESHOLD, decomposition_key,
-                                             precomputed_path, run_coacd, save_parts)
-    from quatgrasp.objects.mesh import load_object
-    from quatgrasp.resources import models_dir
-
     out_dir = Path(out_dir) if out_dir is not None else models_dir() / "objects"
     out_dir.mkdir(parents=True, exist_ok=True)
     record: dict[str, dict[str, float]] = {}
     for name, spec in BUNDLED.items():
         stl = out_dir / f"{name}.stl"
         spec.mesh().export(stl)
-        entry = {"faces": 0.0, "stl_bytes": float(stl.stat().st_size)}
+        loaded = load_object(stl, decompose=False).mesh  # exactly the mesh the loader will hash
+        entry = {"faces": float(len(loaded.faces)), "stl_bytes": float(stl.stat().st_size)}
         if decompose:
-            loaded = load_object(stl, decompose=False).mesh  # exactly the mesh the loader will hash
             started = time.perf_counter()
             parts = run_coacd(loaded, DEFAULT_THRESHOLD, DEFAULT_SEED)
             entry["decompose_s"] = time.perf_counter() - started
             save_parts(precomputed_path(stl), parts, decomposition_key(loaded, DEFAULT_THRESHOLD, DEFAULT_SEED))
             entry["parts"] = float(len(parts))
             entry["parts_bytes"] = float(precomputed_path(stl).stat().st_size)
-            entry["faces"] = float(len(loaded.faces))
         record[name] = entry
-        print(name, {k: round(v, 2) for k, v in entry.items()}, flush=True)
+        print(name, {key: round(value, 2) for key, value in entry.items()}, flush=True)
     return record
 
 
