@@ -239,7 +239,9 @@ def run_experiment(config: Config, out_dir: Path, jobs: int | None = None,
     """Run `config` in a new folder inside `out_dir` and return that folder (also after Ctrl-C, via raise)."""
     prepared = prepare(config)
     run_dir = new_run_dir(out_dir, config.name)
-    (run_dir / CONFIG_FILE).write_text(yaml.safe_dump(prepared.resolved, sort_keys=False), encoding="utf-8")
+    partial_config = run_dir / (CONFIG_FILE + ".partial")
+    partial_config.write_text(yaml.safe_dump(prepared.resolved, sort_keys=False), encoding="utf-8")
+    os.replace(partial_config, run_dir / CONFIG_FILE)  # a resumable folder never holds half a config
     try:
         _run(run_dir, prepared, run_dir / LOG_FILE, (), jobs, progress)
     except KeyboardInterrupt:
