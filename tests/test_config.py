@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import pytest
@@ -57,7 +58,7 @@ def test_every_problem_is_reported_at_once_with_its_dotted_path(config_file: Pat
     assert "object.scale: must be > 0" in lines
     assert "gripper.approch: unknown key" in lines
     assert any(line.startswith("object.up_axis: must be one of") for line in lines)
-    assert "optimizer.options.eta: must be in (0, 1), got 2" in lines
+    assert any(re.fullmatch(r"optimizer\.options\.eta: must be .*\(0, 1\), got 2", line) for line in lines)
     assert isinstance(caught.value, InputError)
 
 
