@@ -1,6 +1,6 @@
 """Speed-up of the local executor: the same sweep of short runs with 1 worker and with 2 (or more).
 
-    python -m quatgrasp.sweep.benchmark [--runs 8] [--budget 30] [--workers 1 2]
+    python -m quatgrasp.sweep.benchmark [--runs 8] [--budget 30] [--workers 1 2] [--repeat 3]
 
 Each measurement runs into a fresh temporary folder, so nothing is skipped; the time covers the whole
 sweep (worker start-up, every rim point, the parent writing the logs). The load average is printed beside
@@ -53,25 +53,54 @@ def measure(runs: int, budget: int, workers: int, base: Path) -> Measurement:
     return Measurement(wall, time.process_time() - parent_before, workers_cpu)
 
 
+def spin(iterations: int) -> int:
+    """Pure CPU work in one process (no memory traffic, no I/O): the calibration task."""
+    total = 0
+    for step in range(iterations):
+        total ^= step
+    return total
+
+
+def ideal_speedup(workers: int, iterations: int = 30_000_000) -> float:
+    """What `workers` perfectly parallel processes gain on this machine right now (other load included)."""
+    timings = []
+    for count in (1, workers):
+        with LocalExecutor(count) as executor:
+            list(executor.map_unordered(spin, [1000] * count))          # workers started before timing
+            started = time.perf_counter()
+            list(executor.map_unordered(spin, [iterations] * workers))
+            timings.append(time.perf_counter() - started)
+    return timings[0] / timings[1]
+
+
 def main() -> None:
-    """Print the wall time per worker count and the speed-up over the first."""
+    """Alternate the worker counts `--repeat` times; print each time and the speed-up of the fastest times.
+
+    On a shared machine the fastest of several alternating measurements is the one least disturbed by other
+    load; the spin-loop calibration beside each pair says how much parallelism the machine offered then.
+    """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=8)
     parser.add_argument("--budget", type=int, default=30)
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--repeat", type=int, default=1)
     parser.add_argument("--base", type=Path, default=configs_dir() / "example.yaml")
     arguments = parser.parse_args()
-    times = {}
-    for workers in arguments.workers:
-        load = os.getloadavg()[0]
-        result = measure(arguments.runs, arguments.budget, workers, arguments.base)
-        times[workers] = result.wall_s
-        print(f"{workers} worker(s): {result.wall_s:.1f} s wall for {arguments.runs} runs x budget "
-              f"{arguments.budget}; CPU: parent {result.parent_cpu_s:.1f} s, workers {result.workers_cpu_s:.1f} s "
-              f"(load average before: {load:.2f} on {os.cpu_count()} cores)", flush=True)
+    times: dict[int, list[float]] = {workers: [] for workers in arguments.workers}
     first = arguments.workers[0]
+    for _ in range(arguments.repeat):
+        for workers in arguments.workers:
+            load = os.getloadavg()[0]
+            result = measure(arguments.runs, arguments.budget, workers, arguments.base)
+            times[workers].append(result.wall_s)
+            print(f"{workers} worker(s): {result.wall_s:.1f} s wall for {arguments.runs} runs x budget "
+                  f"{arguments.budget}; CPU: parent {result.parent_cpu_s:.1f} s, workers {result.workers_cpu_s:.1f} s "
+                  f"(load average before: {load:.2f} on {os.cpu_count()} cores)", flush=True)
+        for workers in arguments.workers[1:]:
+            print(f"  spin loops on {workers} workers vs 1 right now: {ideal_speedup(workers):.2f}x", flush=True)
     for workers in arguments.workers[1:]:
-        print(f"speed-up {workers} vs {first} worker(s): {times[first] / times[workers]:.2f}x")
+        print(f"speed-up {workers} vs {first} worker(s), fastest of {arguments.repeat}: "
+              f"{min(times[first]) / min(times[workers]):.2f}x ({min(times[first]):.1f} s -> {min(times[workers]):.1f} s)")
 
 
 if __name__ == "__main__":
