@@ -73,9 +73,9 @@ class SweepSpec:
 
 
 def _reads_back(text: str) -> bool:
-    """Whether plain `text` parses as YAML to the same string (so it needs no quotes)."""
+    """Whether plain `text` parses as YAML to the same string (so it needs no quotes; blanks always do)."""
     try:
-        return "\n" not in text and yaml.safe_load(text) == text
+        return text == text.strip() and "\n" not in text and yaml.safe_load(text) == text
     except yaml.YAMLError:
         return False
 
