@@ -8,6 +8,8 @@ Kernels (unit signal variance; the GP works on standardised values with zero mea
   it ignores that phi wraps, the poles and the antipodes.
 Adding a point costs O(t^2) (one triangular solve, one new Cholesky row and one copy of the factor into
 a contiguous array, so that predictions call LAPACK's triangular solve without further copies), not O(t^3).
+The mean needs no second solve: with h = L^-1 y_std, mean(x) = (L^-1 k_x) . h, and h follows from L^-1 y
+and L^-1 1, each extended by one entry per new point, however the standardisation of y moves.
 """
 
 from __future__ import annotations
@@ -25,15 +27,15 @@ def _is_number(value: object) -> bool:
     return isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
 
 
-def _solve_lower(L: np.ndarray, b: np.ndarray, transpose: bool = False) -> np.ndarray:
-    """Solve L x = b (or L^T x = b) for lower-triangular, Fortran-ordered L; b (t,) or (t, m).
+def _solve_lower(L: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve L x = b for lower-triangular, Fortran-ordered L; b (t,) or (t, m).
 
     Column by column on purpose: OpenBLAS runs multi-column solves on its thread pool, whose wake-up costs
     milliseconds on a busy machine, while single-vector solves stay on the calling thread (~6 us at t = 200).
     """
     if b.ndim == 2:
-        return np.stack([_solve_lower(L, column, transpose) for column in b.T], axis=1)
-    solution, info = dtrtrs(L, b, lower=1, trans=1 if transpose else 0)
+        return np.stack([_solve_lower(L, column) for column in b.T], axis=1)
+    solution, info = dtrtrs(L, b, lower=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"triangular solve failed (LAPACK info {info})")
     return solution
@@ -57,7 +59,8 @@ class GaussianProcess:
         self._points = np.empty((capacity, dim))
         self._values = np.empty(capacity)
         self._cholesky = np.zeros((0, 0), order="F")
-        self._alpha = np.empty(0)
+        self._whitened_values = np.empty(capacity)  # L^-1 y
+        self._whitened_ones = np.empty(capacity)  # L^-1 1
         self._mean, self._scale = 0.0, 1.0
         self.size = 0
 
@@ -81,15 +84,12 @@ class GaussianProcess:
             raise RuntimeError("GaussianProcess is full: raise its capacity")
         L = np.zeros((t + 1, t + 1), order="F")
         L[:t, :t] = self._cholesky
-        if t:
-            cross = self._covariance(self._points[:t], x)[:, 0]
-            row = _solve_lower(self._cholesky, cross)
-            pivot = 1.0 + self.jitter - row @ row
-            L[t, :t] = row
-        else:
-            pivot = 1.0 + self.jitter
-        L[t, t] = np.sqrt(max(pivot, self.jitter))
+        row = _solve_lower(self._cholesky, self._covariance(self._points[:t], x)[:, 0]) if t else np.zeros(0)
+        L[t, :t] = row
+        L[t, t] = diagonal = np.sqrt(max(1.0 + self.jitter - row @ row, self.jitter))
         self._cholesky = L
+        self._whitened_values[t] = (value - row @ self._whitened_values[:t]) / diagonal
+        self._whitened_ones[t] = (1.0 - row @ self._whitened_ones[:t]) / diagonal
         self._points[t] = x[0]
         self._values[t] = value
         self.size = t + 1
@@ -97,8 +97,6 @@ class GaussianProcess:
         self._mean = float(values.mean())
         spread = float(values.std())
         self._scale = spread if spread > 0 else 1.0
-        standardised = (values - self._mean) / self._scale
-        self._alpha = _solve_lower(L, _solve_lower(L, standardised), transpose=True)
 
     def predict(self, quaternions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean and standard deviation (in f's units) at chart quaternions (m, 4)."""
@@ -106,8 +104,8 @@ class GaussianProcess:
         if self.size == 0:
             return np.full(len(x), self._mean), np.full(len(x), self._scale)
         t = self.size
-        cross = self._covariance(self._points[:t], x)
-        mean = cross.T @ self._alpha
-        reduced = _solve_lower(self._cholesky, cross)
+        reduced = _solve_lower(self._cholesky, self._covariance(self._points[:t], x))
+        whitened = (self._whitened_values[:t] - self._mean * self._whitened_ones[:t]) / self._scale
+        mean = reduced.T @ whitened
         variance = np.maximum(1.0 - np.sum(reduced * reduced, axis=0), 0.0)
         return self._mean + self._scale * mean, self._scale * np.sqrt(variance)
