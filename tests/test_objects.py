@@ -7,11 +7,14 @@ import warnings
 import numpy as np
 import pytest
 import trimesh
+from hypothesis import given
+from hypothesis import strategies as st
 
 from quatgrasp.errors import InputError
 from quatgrasp.objects import GraspObject, bundled_names, bundled_object, load_object
 from quatgrasp.objects import decompose
 from quatgrasp.objects.decompose import decomposition_key, points_inside_parts, precomputed_path
+from quatgrasp.objects.mesh import up_axis_rotation
 from quatgrasp.objects.procedural import BUNDLED, Goblet, Mug, Pan, revolve_profile
 from quatgrasp.resources import models_dir
 
@@ -97,6 +100,18 @@ def test_scale_and_up_axis(tmp_path):
     np.testing.assert_allclose(obj.extents, [0.02, 0.01, 0.04], atol=1e-9)
     flipped = load_object(path, scale=0.001, up_axis="-z")
     np.testing.assert_allclose(flipped.extents, [0.04, 0.01, 0.02], atol=1e-9)
+
+
+@given(axis=st.sampled_from(["x", "y", "z", "-x", "-y", "-z", "+y"]))
+def test_up_axis_rotation_is_proper_and_takes_the_axis_to_z(axis):
+    matrix = up_axis_rotation(axis)
+    rotation = matrix[:3, :3]
+    np.testing.assert_allclose(rotation @ rotation.T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(rotation) == pytest.approx(1.0)
+    up = np.zeros(3)
+    up["xyz".index(axis[-1])] = -1.0 if axis.startswith("-") else 1.0
+    np.testing.assert_allclose(rotation @ up, [0.0, 0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(matrix[:3, 3], 0.0)
 
 
 def test_plausible_size_gives_no_warning(tmp_path):

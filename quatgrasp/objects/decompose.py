@@ -13,6 +13,7 @@ import hashlib
 import json
 import os
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -140,5 +141,9 @@ def convex_parts(mesh: trimesh.Trimesh, source: Path | None = None,
     cached = _read_matching(cached_file, key)
     if cached is not None:
         return cached
+    if not mesh.is_watertight:
+        warnings.warn(f"{source or 'mesh'}: not closed, so CoACD remeshes it first; this can take minutes "
+                      f"(measured: 131 s for a 48-face open cup, against 6 s closed), once: the result is cached",
+                      stacklevel=3)
     save_parts(cached_file, run_coacd(mesh, threshold, seed), key)
     return load_parts(cached_file)[1]  # the stored float32 form, so first and cached calls agree
