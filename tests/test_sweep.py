@@ -271,3 +271,17 @@ def test_killed_sweep_rerun_finishes_without_repeating_completed_runs(tmp_path: 
         assert complete and len(records) == 2 * budget
         iterations = np.array(sorted((r["rim_index"], r["iteration"]) for r in records))
         assert len(np.unique(iterations, axis=0)) == len(records)             # nothing logged twice
+
+
+@pytest.mark.slow
+def test_the_bundled_ci_sweep_gives_a_verdict_and_a_junit_case_per_run(tmp_path: Path):
+    result = invoke("sweep", "ci", "--out", tmp_path, "--fail-under", "0", "--fail-share", "0.25")
+    assert result.exit_code in (0, 1), result.output
+    sweep_dir = tmp_path / "ci"
+    spec = load_sweep(Path(json.loads((sweep_dir / "summary.json").read_text())["sweep_file"]))
+    rows = json.loads((sweep_dir / "summary.json").read_text())["rows"]
+    assert len(rows) == sum(run.config.rim_points.count for run in spec.runs)
+    assert all(row["complete"] and row["evaluations"] == 40 for row in rows)
+    below = sum(row["best_epsilon"] < 0 for row in rows)
+    assert (result.exit_code == 1) == (below / len(rows) > 0.25)
+    assert len(ElementTree.parse(sweep_dir / "junit.xml").getroot().findall(".//testcase")) == len(spec.runs)

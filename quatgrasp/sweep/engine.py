@@ -22,7 +22,9 @@ import yaml
 
 from quatgrasp.experiment.config import config_digest
 from quatgrasp.experiment.log import EvaluationLog, read_evaluations
+# The runner's rule for which logged records a resumed rim point replays (1, 2, ... up to the first gap).
 from quatgrasp.experiment.runner import CONFIG_FILE, LOG_FILE, RESUME_SUFFIX, prepare
+from quatgrasp.experiment.runner import _replay_of as replay_of
 from quatgrasp.experiment.summary import summarize, write_summary
 from quatgrasp.experiment.tasks import RimOutcome, RimTask, build_simulator, run_rim_task
 from quatgrasp.sweep.executors import Executor
@@ -65,15 +67,6 @@ def is_finished(folder: Path) -> bool:
     return bool(summary and summary.get("complete")) and (folder / LOG_FILE).is_file()
 
 
-def _replay_of(records: Sequence[dict[str, Any]], rim_index: int, budget: int) -> tuple[dict[str, Any], ...]:
-    """A rim point's logged records usable for replay: iterations 1, 2, ... up to the first gap."""
-    by_iteration = {record["iteration"]: record for record in records if record["rim_index"] == rim_index}
-    replay: list[dict[str, Any]] = []
-    while len(replay) < budget and len(replay) + 1 in by_iteration:
-        replay.append(by_iteration[len(replay) + 1])
-    return tuple(replay)
-
-
 @dataclass
 class RunState:
     """A run being executed: its plan, rim points, replayed records, the outcomes so far and its open log."""
@@ -89,6 +82,7 @@ class RunState:
 
     @property
     def budget(self) -> int:
+        """Real evaluations per rim point."""
         return int(self.resolved["optimizer"]["budget"])
 
     @property
@@ -109,6 +103,7 @@ class RunState:
 
     @property
     def done(self) -> bool:
+        """Whether every rim point has its outcome."""
         return len(self.outcomes) == len(self.rim_points)
 
     def finish(self) -> dict[str, Any]:
@@ -187,7 +182,7 @@ def _prepare_runs(plans: Sequence[RunPlan], sweep_dir: Path) -> list[RunState]:
         salvaged = read_evaluations(log_path)[0] if log_path.is_file() else []
         budget = int(resolved["optimizer"]["budget"])
         rim_points = prepared[key]
-        replay = {index: _replay_of(salvaged, index, budget) for index in range(len(rim_points))}
+        replay = {index: replay_of(salvaged, index, budget) for index in range(len(rim_points))}
         states.append(RunState(plan, folder, resolved, rim_points, replay, resuming=log_path.is_file()))
     return states
 

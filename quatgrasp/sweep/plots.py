@@ -73,7 +73,7 @@ def comparison_figure(rows: Sequence[dict[str, Any]], axes: Sequence[str], title
         for position, label in enumerate(labels):
             right.step(steps, 100 * success_curve(groups[label], max_evaluations), where="post",
                        color=f"C{position % 10}", label=f"{label} ({len(groups[label])} rim points)")
-        right.legend(fontsize="small", loc="lower right")
+        right.legend(fontsize="small", loc="best")
     right.set_xlabel("evaluations")
     right.set_ylabel("rim points with a successful grasp (%)")
     right.set_ylim(-2, 102)
