@@ -140,6 +140,16 @@ def test_unreachable_scheduler_and_bad_options_exit_2(tmp_path: Path):
     assert result.exit_code == 2 and "--fail-share" in result.output
 
 
+def test_a_second_sweep_into_a_busy_folder_exits_2(tmp_path: Path):
+    from quatgrasp.sweep.engine import sweep_lock
+
+    write_base_config(tmp_path)
+    sweep = write_sweep(tmp_path, {"optimizer.seed": [0]})
+    with sweep_lock(tmp_path / "out" / "tiny"):
+        result = invoke("sweep", sweep, "--out", tmp_path / "out")
+    assert result.exit_code == 2 and "another quatgrasp sweep is running" in result.output
+
+
 def _rows(epsilons):
     return [{"run": f"r{index // 2}", "rim_index": index % 2, "best_epsilon": epsilon, "best_objective": epsilon,
              "status": "success", "evaluations": 3, "first_success": None, "wall_time_s": 0.5, "complete": True}

@@ -14,7 +14,7 @@ from typing import Annotated, Optional
 import typer
 
 from quatgrasp.resources import configs_dir
-from quatgrasp.sweep.engine import entries_of, ignore_interrupts, run_sweep, write_sweep_file
+from quatgrasp.sweep.engine import entries_of, ignore_interrupts, run_sweep, sweep_lock, write_sweep_file
 from quatgrasp.sweep.executors import make_executor
 from quatgrasp.sweep.plots import COMPARISON_PLOT, comparison_png
 from quatgrasp.sweep.results import (JUNIT_FILE, check_thresholds, collect_rows, verdict, write_junit,
@@ -57,8 +57,7 @@ def sweep_command(
     overrides = list(set_ or [])
     spec = load_sweep(bundled_sweep(sweep_file), overrides)
     sweep_dir = out / spec.name
-    with make_executor(jobs, scheduler, initializer=ignore_interrupts) as executor:
-        sweep_dir.mkdir(parents=True, exist_ok=True)
+    with make_executor(jobs, scheduler, initializer=ignore_interrupts) as executor, sweep_lock(sweep_dir):
         write_sweep_file(spec, sweep_dir, overrides)
         try:
             run_sweep(spec, sweep_dir, executor, echo=_echo)

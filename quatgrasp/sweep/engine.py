@@ -8,11 +8,13 @@ salvaged plus the new records, renamed into place at the end, exactly as `quatgr
 
 from __future__ import annotations
 
+import fcntl
 import os
 import signal
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,6 +22,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import config_digest
 from quatgrasp.experiment.log import EvaluationLog, read_evaluations
 # The runner's rule for which logged records a resumed rim point replays (1, 2, ... up to the first gap).
@@ -162,6 +165,24 @@ def write_sweep_file(spec: SweepSpec, sweep_dir: Path, overrides: Sequence[str])
     partial.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
     os.replace(partial, path)
     return path
+
+
+LOCK_FILE = ".sweep.lock"
+
+
+@contextmanager
+def sweep_lock(sweep_dir: Path) -> Iterator[None]:
+    """Hold an exclusive lock on the sweep folder: two sweeps writing the same run folders would corrupt them."""
+    sweep_dir.mkdir(parents=True, exist_ok=True)
+    with open(sweep_dir / LOCK_FILE, "w") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError as error:
+            raise InputError(f"{sweep_dir}: another quatgrasp sweep is running in this folder") from error
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def _prepare_runs(plans: Sequence[RunPlan], sweep_dir: Path) -> list[RunState]:
