@@ -14,6 +14,7 @@ import urllib.parse
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from importlib import metadata
 from typing import Any, Protocol
 
 from quatgrasp.errors import InputError
@@ -128,7 +129,25 @@ class DaskExecutor:
         except (OSError, TimeoutError, ValueError) as error:
             reason = str(error).splitlines()[0] if str(error) else type(error).__name__
             raise InputError(f"--scheduler {address}: cannot reach the Dask scheduler ({reason})") from error
+        try:
+            self._check_workers(connect_timeout_s)
+        except InputError:
+            self._client.close()
+            raise
         self.workers = max(1, sum(self._client.nthreads().values()))
+
+    def _check_workers(self, timeout_s: float) -> None:
+        """At least one worker is connected and every worker can import quatgrasp (else tasks would fail late)."""
+        try:
+            self._client.wait_for_workers(1, timeout=timeout_s)
+        except (TimeoutError, OSError) as error:
+            raise InputError(f"--scheduler {self.address}: no Dask worker joined within {timeout_s:g} s; "
+                             f"start one with: dask worker {self.address}") from error
+        try:
+            self._client.run(metadata.version, "quatgrasp")
+        except Exception as error:  # noqa: BLE001 - whatever a worker raised, it cannot run quatgrasp tasks
+            raise InputError(f"--scheduler {self.address}: a worker cannot find quatgrasp ({type(error).__name__}); "
+                             "install it on every worker: pip install 'quatgrasp[cluster]'") from error
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         """Yield `(index, fn(tasks[index]))` as the cluster finishes each task."""

@@ -270,7 +270,7 @@ def load_sweep(path: Path, overrides: list[str] = ()) -> SweepSpec:
     for run in runs:
         if run.digest in digests:
             raise InputError(f"{path}: runs {digests[run.digest]} and {run.name} have the same resolved config; "
-                             "a matrix key has no effect")
+                             "a matrix key has no effect (or `set:` / --set overrides it)")
         digests[run.digest] = run.name
     return SweepSpec(name=name, path=path, bases=tuple(bases), matrix=matrix, settings=settings,
                      runs=tuple(runs))
