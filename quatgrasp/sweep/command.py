@@ -25,7 +25,7 @@ from quatgrasp.sweep.spec import load_sweep
 def bundled_sweep(sweep_file: Path) -> Path:
     """The sweep file itself, or a bundled one by name (`ci`, `paper`) when no such file exists."""
     bundled = configs_dir() / "sweeps" / f"{sweep_file.name}.yaml"
-    if not sweep_file.exists() and sweep_file.parent == Path(".") and bundled.is_file():
+    if not sweep_file.is_file() and sweep_file.parent == Path(".") and not sweep_file.suffix and bundled.is_file():
         return bundled
     return sweep_file
 
