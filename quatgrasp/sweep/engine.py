@@ -25,8 +25,8 @@ import yaml
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import config_digest
 from quatgrasp.experiment.log import EvaluationLog, read_evaluations
-# The runner's rule for which logged records a resumed rim point replays (1, 2, ... up to the first gap).
 from quatgrasp.experiment.runner import CONFIG_FILE, LOG_FILE, RESUME_SUFFIX, prepare
+# The runner's rule for which logged records a resumed rim point replays (1, 2, ... up to the first gap).
 from quatgrasp.experiment.runner import _replay_of as replay_of
 from quatgrasp.experiment.summary import summarize, write_summary
 from quatgrasp.experiment.tasks import RimOutcome, RimTask, build_simulator, run_rim_task
@@ -161,10 +161,15 @@ def write_sweep_file(spec: SweepSpec, sweep_dir: Path, overrides: Sequence[str])
                   "overrides": list(plan.overrides), "config_digest": plan.digest} for plan in spec.runs],
     }
     path = Path(sweep_dir) / SWEEP_FILE
-    partial = path.with_name(path.name + ".partial")
-    partial.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
-    os.replace(partial, path)
+    _write_atomic(path, yaml.safe_dump(document, sort_keys=False))
     return path
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Write a file so that a reader (or a resume after kill -9) never sees half of it."""
+    partial = path.with_name(path.name + ".partial")
+    partial.write_text(text, encoding="utf-8")
+    os.replace(partial, path)
 
 
 LOCK_FILE = ".sweep.lock"
@@ -222,7 +227,7 @@ def run_sweep(spec: SweepSpec, sweep_dir: Path, executor: Executor,
     states = _prepare_runs(pending, sweep_dir)
     for state in states:
         state.folder.mkdir(parents=True, exist_ok=True)
-        (state.folder / CONFIG_FILE).write_text(yaml.safe_dump(state.resolved, sort_keys=False), encoding="utf-8")
+        _write_atomic(state.folder / CONFIG_FILE, yaml.safe_dump(state.resolved, sort_keys=False))
 
     tasks: list[RimTask] = []
     owners: list[RunState] = []
