@@ -31,7 +31,7 @@ from quatgrasp.experiment.runner import _replay_of as replay_of
 from quatgrasp.experiment.summary import summarize, write_summary
 from quatgrasp.experiment.tasks import RimOutcome, RimTask, build_simulator, run_rim_task
 from quatgrasp.sweep.executors import Executor
-from quatgrasp.sweep.results import RunEntry, read_run_summary
+from quatgrasp.sweep.results import RunEntry, read_run_summary, write_atomic
 from quatgrasp.sweep.spec import RunPlan, SweepSpec
 
 SWEEP_FILE = "sweep.yaml"
@@ -161,15 +161,8 @@ def write_sweep_file(spec: SweepSpec, sweep_dir: Path, overrides: Sequence[str])
                   "overrides": list(plan.overrides), "config_digest": plan.digest} for plan in spec.runs],
     }
     path = Path(sweep_dir) / SWEEP_FILE
-    _write_atomic(path, yaml.safe_dump(document, sort_keys=False))
+    write_atomic(path, yaml.safe_dump(document, sort_keys=False))
     return path
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    """Write a file so that a reader (or a resume after kill -9) never sees half of it."""
-    partial = path.with_name(path.name + ".partial")
-    partial.write_text(text, encoding="utf-8")
-    os.replace(partial, path)
 
 
 LOCK_FILE = ".sweep.lock"
@@ -227,7 +220,7 @@ def run_sweep(spec: SweepSpec, sweep_dir: Path, executor: Executor,
     states = _prepare_runs(pending, sweep_dir)
     for state in states:
         state.folder.mkdir(parents=True, exist_ok=True)
-        _write_atomic(state.folder / CONFIG_FILE, yaml.safe_dump(state.resolved, sort_keys=False))
+        write_atomic(state.folder / CONFIG_FILE, yaml.safe_dump(state.resolved, sort_keys=False))
 
     tasks: list[RimTask] = []
     owners: list[RunState] = []

@@ -125,7 +125,7 @@ def _cell(value: Any) -> Any:
     return value
 
 
-def _write_atomic(path: Path, text: str) -> None:
+def write_atomic(path: Path, text: str) -> None:
     """Write a file so a reader never sees half of it."""
     partial = path.with_name(path.name + ".partial")
     partial.write_text(text, encoding="utf-8")
@@ -153,7 +153,7 @@ def write_summary_files(sweep_dir: Path, sweep: dict[str, Any], axes: Sequence[s
         "verdict": {**asdict(result), "failed": result.failed, "message": result.message()},
     }
     json_path = sweep_dir / SWEEP_SUMMARY_JSON
-    _write_atomic(json_path, json.dumps(document, indent=2) + "\n")
+    write_atomic(json_path, json.dumps(document, indent=2) + "\n")
     return csv_path, json_path
 
 
@@ -210,5 +210,5 @@ def write_junit(path: Path, sweep_name: str, runs: Sequence[RunEntry], rows: Seq
     root.append(suite)
     ElementTree.indent(root)
     path = Path(path)
-    _write_atomic(path, ElementTree.tostring(root, encoding="unicode", xml_declaration=True) + "\n")
+    write_atomic(path, ElementTree.tostring(root, encoding="unicode", xml_declaration=True) + "\n")
     return path
