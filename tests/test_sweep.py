@@ -196,6 +196,21 @@ def test_local_executor_reruns_the_tasks_of_a_dead_worker(tmp_path: Path):
     assert results == {index: 2 * index for index in range(6)}
 
 
+def test_worker_finds_bundled_meshes_under_its_own_install(tmp_path: Path):
+    from quatgrasp.resources import models_dir
+    from quatgrasp.sweep.engine import localize_paths
+
+    user_mesh = tmp_path / "cup.stl"
+    user_mesh.write_text("solid cup\nendsolid cup\n")
+    config = {"object": {"mesh": "/elsewhere/site-packages/quatgrasp/_data/models/objects/goblet_tall.stl"},
+              "gripper": {"model": "sdh"}}
+    moved = localize_paths(config, "/elsewhere/site-packages/quatgrasp/_data/models")
+    assert moved["object"]["mesh"] == str(models_dir() / "objects" / "goblet_tall.stl")
+    assert moved["gripper"]["model"] == "sdh" and config["object"]["mesh"].startswith("/elsewhere")
+    for unchanged in (str(user_mesh), "/data/not/bundled.stl"):
+        assert localize_paths({"object": {"mesh": unchanged}}, "/elsewhere")["object"]["mesh"] == unchanged
+
+
 def _run_folders(sweep_dir: Path) -> list[Path]:
     return sorted(path for path in sweep_dir.iterdir() if (path / "config.yaml").is_file())
 

@@ -8,6 +8,8 @@ salvaged plus the new records, renamed into place at the end, exactly as `quatgr
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import fcntl
 import os
 import signal
@@ -23,13 +25,14 @@ import numpy as np
 import yaml
 
 from quatgrasp.errors import InputError
-from quatgrasp.experiment.config import config_digest
+from quatgrasp.experiment.config import PATH_KEYS, config_digest
 from quatgrasp.experiment.log import EvaluationLog, read_evaluations
 from quatgrasp.experiment.runner import CONFIG_FILE, LOG_FILE, RESUME_SUFFIX, prepare
 # The runner's rule for which logged records a resumed rim point replays (1, 2, ... up to the first gap).
 from quatgrasp.experiment.runner import _replay_of as replay_of
 from quatgrasp.experiment.summary import summarize, write_summary
 from quatgrasp.experiment.tasks import RimOutcome, RimTask, build_simulator, run_rim_task
+from quatgrasp.resources import models_dir
 from quatgrasp.sweep.executors import Executor
 from quatgrasp.sweep.results import RunEntry, read_run_summary, write_atomic
 from quatgrasp.sweep.spec import RunPlan, SweepSpec
@@ -45,18 +48,50 @@ _SIMULATOR_CACHE_SIZE = 4
 _worker_state = threading.local()
 
 
-def run_sweep_task(task: RimTask) -> RimOutcome:
+@dataclass(frozen=True)
+class SweepTask:
+    """A rim task and where the submitting machine keeps the bundled models (a worker's may be elsewhere)."""
+
+    rim_task: RimTask
+    bundled_models: str
+
+
+def localize_paths(config: dict[str, Any], bundled_models: str) -> dict[str, Any]:
+    """The config with paths into the submitter's bundled models folder moved into this machine's.
+
+    A cluster worker has quatgrasp installed in its own place, so a bundled mesh's absolute path from the
+    submitting machine may not exist there. Other paths (a user's meshes) must be the same on every worker,
+    e.g. on a shared file system.
+    """
+    local = models_dir()
+    moved = copy.deepcopy(config)
+    for dotted in PATH_KEYS:
+        section, key = dotted.split(".")
+        value = moved.get(section, {}).get(key)
+        if not isinstance(value, str) or Path(value).exists():
+            continue
+        try:
+            relative = Path(value).relative_to(bundled_models)
+        except ValueError:
+            continue
+        if (local / relative).exists():
+            moved[section][key] = str(local / relative)
+    return moved
+
+
+def run_sweep_task(task: SweepTask) -> RimOutcome:
     """Search one rim point of one run in a worker, reusing this thread's simulator for the same object."""
-    key = config_digest({section: task.config[section] for section in _SIMULATOR_SECTIONS})
+    config = localize_paths(task.rim_task.config, task.bundled_models)
+    key = config_digest({section: config[section] for section in _SIMULATOR_SECTIONS})
     cache: dict[str, Any] = getattr(_worker_state, "simulators", None) or {}
     _worker_state.simulators = cache
     simulator = cache.pop(key, None)
     if simulator is None:
-        simulator = build_simulator(task.config)
+        simulator = build_simulator(config)
     cache[key] = simulator
     while len(cache) > _SIMULATOR_CACHE_SIZE:
         cache.pop(next(iter(cache)))
-    return run_rim_task(task, simulator=simulator)
+    return run_rim_task(dataclasses.replace(task.rim_task, config=config), simulator=simulator)
 
 
 def ignore_interrupts() -> None:
@@ -222,15 +257,17 @@ def run_sweep(spec: SweepSpec, sweep_dir: Path, executor: Executor,
         state.folder.mkdir(parents=True, exist_ok=True)
         write_atomic(state.folder / CONFIG_FILE, yaml.safe_dump(state.resolved, sort_keys=False))
 
-    tasks: list[RimTask] = []
+    tasks: list[SweepTask] = []
     owners: list[RunState] = []
+    bundled_models = str(models_dir())
     for state in states:
         for index, point in enumerate(state.rim_points):
             replay = state.replay[index]
             if len(replay) == state.budget:
                 state.outcomes[index] = RimOutcome(index, tuple(map(float, point)), list(replay), 0.0)
                 continue
-            tasks.append(RimTask(state.resolved, index, tuple(float(value) for value in point), replay))
+            rim_task = RimTask(state.resolved, index, tuple(float(value) for value in point), replay)
+            tasks.append(SweepTask(rim_task, bundled_models))
             owners.append(state)
     echo(f"sweep {spec.name}: {len(spec.runs)} runs, {len(skipped)} already finished, {len(states)} to run "
          f"({len(tasks)} rim-point tasks on {executor.workers} worker(s))")
