@@ -42,7 +42,7 @@ def sweep_command(
         "--set", help="Override for every run, KEY=VALUE (repeatable), after the sweep file's own `set:`.")] = None,
     jobs: Annotated[Optional[int], typer.Option(help="Local worker processes (default: one per core).")] = None,
     scheduler: Annotated[Optional[str], typer.Option(
-        help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (needs pip install 'quatgrasp[cluster]').")] = None,
+        help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (needs pip install 'quatgrasp\\[cluster]').")] = None,
     fail_under: Annotated[Optional[float], typer.Option(
         help="Exit 1 when more than --fail-share of the rim points end with best epsilon below this.")] = None,
     fail_share: Annotated[float, typer.Option(
@@ -50,8 +50,10 @@ def sweep_command(
 ) -> None:
     """Run every combination of a sweep file's matrix, one run folder each, skipping finished runs.
 
-    Work is split into (run, rim point) tasks for local processes or a Dask cluster. Writes summary.csv,
-    summary.json, junit.xml (one test case per run) and comparison.png into the sweep folder.
+    Work is split into (run, rim point) tasks for local processes or a Dask cluster.
+
+    The sweep folder gets summary.csv, summary.json, junit.xml (one test case per run) and comparison.png.
+    Exit 1 when the --fail-under verdict fails, 2 on bad input, 130 on Ctrl-C (run it again to resume).
     """
     check_thresholds(fail_under, fail_share)
     overrides = list(set_ or [])
