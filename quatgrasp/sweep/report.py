@@ -60,7 +60,12 @@ def load_sweep_folder(sweep_dir: Path) -> SweepData:
         document = yaml.safe_load((sweep_dir / SWEEP_FILE).read_text(encoding="utf-8"))
     except (OSError, yaml.YAMLError) as error:
         raise InputError(f"{sweep_dir / SWEEP_FILE}: cannot read the sweep description ({error})") from error
-    entries = [RunEntry(run["run"], dict(run["matrix_values"]), sweep_dir / run["run"]) for run in document["runs"]]
+    try:
+        entries = [RunEntry(run["run"], dict(run["matrix_values"]), sweep_dir / run["run"]) for run in document["runs"]]
+        name, axes = str(document["name"]), list(document["axes"])
+    except (KeyError, TypeError) as error:
+        raise InputError(f"{sweep_dir / SWEEP_FILE}: not a sweep description written by quatgrasp sweep "
+                         f"(missing {error})") from error
     rows: list[dict[str, Any]] = []
     complete: dict[str, bool] = {}
     for entry in entries:
@@ -74,7 +79,7 @@ def load_sweep_folder(sweep_dir: Path) -> SweepData:
             verdict = json.loads(summary_path.read_text(encoding="utf-8")).get("verdict")
         except json.JSONDecodeError:
             verdict = None
-    return SweepData(sweep_dir, document["name"], list(document["axes"]), entries, rows, complete, verdict)
+    return SweepData(sweep_dir, name, axes, entries, rows, complete, verdict)
 
 
 def _median(values: Sequence[float | None]) -> float | None:
