@@ -62,7 +62,7 @@ def sweep_command(
     with make_executor(jobs, scheduler, initializer=ignore_interrupts) as executor, sweep_lock(sweep_dir):
         write_sweep_file(spec, sweep_dir, overrides)
         try:
-            run_sweep(spec, sweep_dir, executor, echo=_echo)
+            progress = run_sweep(spec, sweep_dir, executor, echo=_echo)
         except KeyboardInterrupt:
             _echo(f"interrupted: open run logs closed; run the same command again to resume {sweep_dir}")
             raise typer.Exit(130) from None
@@ -73,6 +73,8 @@ def sweep_command(
     write_summary_files(sweep_dir, sweep_info, spec.axes, entries, rows, result)
     write_junit(sweep_dir / JUNIT_FILE, spec.name, entries, rows, fail_under)
     (sweep_dir / COMPARISON_PLOT).write_bytes(comparison_png(rows, spec.axes, f"sweep {spec.name}"))
+    _echo(f"sweep {spec.name}: {len(progress.finished)} runs finished now, {len(progress.skipped)} were already "
+          f"finished, {len(progress.incomplete)} incomplete")
     _echo(result.message())
     print(sweep_dir)
     if result.failed:
