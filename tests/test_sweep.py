@@ -285,6 +285,11 @@ def test_killed_sweep_rerun_finishes_without_repeating_completed_runs(tmp_path: 
     assert process.returncode == -signal.SIGKILL, "the sweep finished before it could be killed"
     finished_log = out / "tiny" / first / "evaluations.mcap"
     stamp = finished_log.stat().st_mtime_ns
+    report = invoke("report", out / "tiny", "--json", "--renderer", "matplotlib")     # a killed sweep reports
+    assert report.exit_code == 0, report.output
+    reported = json.loads(report.stdout)["rows"]
+    assert {row["run"] for row in reported if row["complete"]} == {first}
+    assert any(row["status"] == "not_run" for row in reported)                # the last run never started
 
     result = invoke("sweep", sweep, "--out", out, "--jobs", "1")
     assert result.exit_code == 0, result.output
