@@ -7,6 +7,10 @@ on:
   push:
   pull_request:
 
+permissions:
+  contents: read
+  checks: write               # the JUnit reporter publishes one check with a line per run
+
 jobs:
   sweep:
     runs-on: ubuntu-latest
