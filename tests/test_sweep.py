@@ -243,6 +243,8 @@ def test_local_sweep_writes_run_folders_summary_junit_and_skips_finished_runs(tm
     assert {folder: (folder / "evaluations.mcap").stat().st_mtime_ns for folder in folders} == stamps
     assert comparable_rows(json.loads((sweep_dir / "summary.json").read_text())["rows"]) == comparable_rows(
         document["rows"])
+    listed = invoke("sweep", sweep, "--out", tmp_path / "out", "--list")
+    assert listed.exit_code == 0 and listed.stdout.count("\tfinished") == 2
     passing = invoke("sweep", sweep, "--out", tmp_path / "out", "--fail-under", "-1000")
     assert passing.exit_code == 0 and "PASS" in passing.output
 
@@ -290,6 +292,8 @@ def test_killed_sweep_rerun_finishes_without_repeating_completed_runs(tmp_path: 
     reported = json.loads(report.stdout)["rows"]
     assert {row["run"] for row in reported if row["complete"]} == {first}
     assert any(row["status"] == "not_run" for row in reported)                # the last run never started
+    states = dict(line.split("\t") for line in invoke("sweep", sweep, "--out", out, "--list").stdout.splitlines())
+    assert states[first] == "finished" and all(state != "finished" for name, state in states.items() if name != first)
 
     result = invoke("sweep", sweep, "--out", out, "--jobs", "1")
     assert result.exit_code == 0, result.output

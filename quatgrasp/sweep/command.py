@@ -14,7 +14,8 @@ from typing import Annotated, Optional
 import typer
 
 from quatgrasp.resources import configs_dir
-from quatgrasp.sweep.engine import entries_of, ignore_interrupts, run_sweep, sweep_lock, write_sweep_file
+from quatgrasp.sweep.engine import (entries_of, ignore_interrupts, run_state, run_sweep, sweep_lock,
+                                    write_sweep_file)
 from quatgrasp.sweep.executors import make_executor
 from quatgrasp.sweep.plots import COMPARISON_PLOT, comparison_png
 from quatgrasp.sweep.results import (JUNIT_FILE, check_thresholds, collect_rows, verdict, write_junit,
@@ -47,6 +48,8 @@ def sweep_command(
         help="Exit 1 when more than --fail-share of the rim points end with best epsilon below this.")] = None,
     fail_share: Annotated[float, typer.Option(
         help="Share of rim points allowed below --fail-under, in [0, 1).")] = 0.0,
+    list_runs: Annotated[bool, typer.Option(
+        "--list", help="Only list the sweep's runs and what each folder holds; run nothing.")] = False,
 ) -> None:
     """Run every combination of a sweep file's matrix, one run folder each, skipping finished runs.
 
@@ -59,6 +62,10 @@ def sweep_command(
     overrides = list(set_ or [])
     spec = load_sweep(bundled_sweep(sweep_file), overrides)
     sweep_dir = out / spec.name
+    if list_runs:
+        for plan in spec.runs:
+            print(f"{plan.name}\t{run_state(sweep_dir / plan.name, plan)}")
+        return
     with make_executor(jobs, scheduler, initializer=ignore_interrupts) as executor, sweep_lock(sweep_dir):
         write_sweep_file(spec, sweep_dir, overrides)
         try:

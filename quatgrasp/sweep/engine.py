@@ -105,6 +105,18 @@ def is_finished(folder: Path) -> bool:
     return bool(summary and summary.get("complete")) and (folder / LOG_FILE).is_file()
 
 
+def run_state(folder: Path, plan: RunPlan) -> str:
+    """What a run's folder holds, in words: finished, partial (with its logged evaluations), or new."""
+    if is_finished(folder):
+        return "finished"
+    log_path = folder / LOG_FILE
+    if not log_path.is_file():
+        return "new"
+    resolved = plan.config.resolved()
+    logged = len(read_evaluations(log_path)[0])
+    return f"partial: {logged} evaluations logged, resumes on the next sweep (budget {resolved['optimizer']['budget']} per rim point)"
+
+
 @dataclass
 class RunState:
     """A run being executed: its plan, rim points, replayed records, the outcomes so far and its open log."""
