@@ -227,7 +227,8 @@ def test_local_sweep_writes_run_folders_summary_junit_and_skips_finished_runs(tm
     for folder in folders:
         records, complete = read_evaluations(folder / "evaluations.mcap")
         assert complete and len(records) == 8                               # 2 rim points x budget 4
-        assert sorted((r["rim_index"], r["iteration"]) for r in records) == [(i, n) for i in (0, 1) for n in range(1, 5)]
+        logged = sorted((record["rim_index"], record["iteration"]) for record in records)
+        assert logged == [(rim, iteration) for rim in (0, 1) for iteration in range(1, 5)]
         assert json.loads((folder / "summary.json").read_text())["complete"] is True
     document = json.loads((sweep_dir / "summary.json").read_text())
     assert len(document["rows"]) == 4 and {row["optimizer.method"] for row in document["rows"]} == {"random", "soo"}
@@ -292,8 +293,9 @@ def test_killed_sweep_rerun_finishes_without_repeating_completed_runs(tmp_path: 
     reported = json.loads(report.stdout)["rows"]
     assert {row["run"] for row in reported if row["complete"]} == {first}
     assert any(row["status"] == "not_run" for row in reported)                # the last run never started
-    states = dict(line.split("\t") for line in invoke("sweep", sweep, "--out", out, "--list").stdout.splitlines())
-    assert states[first] == "finished" and all(state != "finished" for name, state in states.items() if name != first)
+    listed = invoke("sweep", sweep, "--out", out, "--list").stdout.splitlines()
+    states = dict(line.split("\t") for line in listed)
+    assert states.pop(first) == "finished" and "finished" not in states.values()
 
     result = invoke("sweep", sweep, "--out", out, "--jobs", "1")
     assert result.exit_code == 0, result.output

@@ -97,9 +97,10 @@ def test_dask_sweep_gives_the_same_results_as_local_processes(tmp_path: Path, da
     local_rows = json.loads((tmp_path / "local" / "tiny" / "summary.json").read_text())["rows"]
     assert len(dask_rows) == 8 and comparable_rows(dask_rows) == comparable_rows(local_rows)
     for row in {row["run"] for row in dask_rows}:
-        logged = [read_evaluations(tmp_path / where / "tiny" / row / "evaluations.mcap")[0] for where in ("dask", "local")]
-        key = lambda record: (record["rim_index"], record["iteration"])  # noqa: E731
-        pairs = zip(sorted(logged[0], key=key), sorted(logged[1], key=key))
+        logged = [read_evaluations(tmp_path / where / "tiny" / row / "evaluations.mcap")[0]
+                  for where in ("dask", "local")]
+        pairs = zip(*(sorted(records, key=lambda record: (record["rim_index"], record["iteration"]))
+                      for records in logged))
         assert all(a["quaternion"] == b["quaternion"] and a["objective"] == b["objective"] for a, b in pairs)
 
 

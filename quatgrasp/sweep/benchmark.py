@@ -99,8 +99,9 @@ def main() -> None:
         for workers in arguments.workers[1:]:
             print(f"  spin loops on {workers} workers vs 1 right now: {ideal_speedup(workers):.2f}x", flush=True)
     for workers in arguments.workers[1:]:
+        single, parallel = min(times[first]), min(times[workers])
         print(f"speed-up {workers} vs {first} worker(s), fastest of {arguments.repeat}: "
-              f"{min(times[first]) / min(times[workers]):.2f}x ({min(times[first]):.1f} s -> {min(times[workers]):.1f} s)")
+              f"{single / parallel:.2f}x ({single:.1f} s -> {parallel:.1f} s)")
 
 
 if __name__ == "__main__":

@@ -112,9 +112,9 @@ def run_state(folder: Path, plan: RunPlan) -> str:
     log_path = folder / LOG_FILE
     if not log_path.is_file():
         return "new"
-    resolved = plan.config.resolved()
     logged = len(read_evaluations(log_path)[0])
-    return f"partial: {logged} evaluations logged, resumes on the next sweep (budget {resolved['optimizer']['budget']} per rim point)"
+    budget = plan.config.resolved()["optimizer"]["budget"]
+    return f"partial: {logged} evaluations logged (budget {budget} per rim point); the next sweep resumes it"
 
 
 @dataclass
