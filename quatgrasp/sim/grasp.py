@@ -8,8 +8,10 @@ collides with the table and friction can carry the object.
 
 Objective (what the optimisers maximise; finite for every orientation, bands ordered by status):
 
-    success, contacts local to the rim point   3 + g(eps)
+    success, local and undisturbed             3 + g(eps)
     success, not local (e.g. wraps the bowl)   2 + g(eps)
+      or disturbed (closing moved the object more than `max_object_shift` or tilted it more than
+      `max_object_tilt` from where it stood: the grasp yanked it off its place)
     object_slipped                             1 + g(eps)
     object_dropped                             0 + g(eps)
     object_missed                             -1 - tanh(d / 5 cm)      d: closest hand-object distance
@@ -31,8 +33,8 @@ import numpy as np
 
 from quatgrasp.errors import InputError
 from quatgrasp.quality import epsilon as gws_epsilon
+from quatgrasp.quality import epsilon_and_volume as gws_epsilon_and_volume
 from quatgrasp.quality import merge_contacts
-from quatgrasp.quality import volume as gws_volume
 from quatgrasp.sim.gripper import Gripper
 from quatgrasp.sim.scene import SceneIndex, build_scene
 
@@ -62,6 +64,10 @@ class SimSettings:
     hold_time: float = 0.05  # held at the top before the slip test (s)
     slip_threshold: float = 0.01  # object motion relative to the hand during lift that still counts as held
     rim_radius: float | None = 0.04  # a success is local when every contact lies this close to the rim point
+    # a success is undisturbed when closing moved the object's centre of mass at most this far (m) and tilted
+    # its up axis at most this much (rad, 15 deg) from its rest pose; disturbed successes rank one band lower
+    max_object_shift: float = 0.02
+    max_object_tilt: float = 0.26
     cone_edges: int = 8
     contact_merge_tol: float = 0.005  # contacts closer than this (same side) merged before the hull (m)
     impratio: float = 10.0
@@ -71,7 +77,7 @@ class SimSettings:
 
     def __post_init__(self) -> None:
         positive = ("timestep", "approach_step", "close_time", "lift_time", "slip_threshold", "impratio",
-                    "weld_timeconst", "far_distance")
+                    "weld_timeconst", "far_distance", "max_object_shift", "max_object_tilt")
         for name in positive:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
@@ -126,6 +132,9 @@ class GraspResult:
     rim_distance: float = float("nan")  # farthest contact from the rim point (m)
     rim_local: bool = False
     close_steps: int = 0  # steps spent closing and settling
+    object_shift: float = 0.0  # centre-of-mass displacement of the object from its rest pose when closed (m)
+    object_tilt: float = 0.0  # angle between the object's up axis at rest and when closed (rad)
+    disturbed: bool = False  # object_shift or object_tilt beyond SimSettings' max_object_shift / max_object_tilt
     message: str = ""
     timings: dict[str, float] = field(default_factory=dict)  # precheck_s, step_s, hull_s
 
@@ -155,10 +164,10 @@ def _band(epsilon_value: float) -> float:
 
 
 def objective_for(status: str, epsilon_value: float, rim_local: bool, penetration: float,
-                  miss_distance: float) -> float:
+                  miss_distance: float, disturbed: bool = False) -> float:
     """The objective formula of the module docstring."""
     if status == "success":
-        return (3.0 if rim_local else 2.0) + _band(epsilon_value)
+        return (3.0 if rim_local and not disturbed else 2.0) + _band(epsilon_value)
     if status == "object_slipped":
         return 1.0 + _band(epsilon_value)
     if status == "object_dropped":
@@ -338,6 +347,7 @@ class GraspSimulator:
         timing = {"precheck_s": 0.0, "step_s": 0.0, "hull_s": 0.0}
         state: dict = {"penetration": 0.0, "miss_distance": 0.0, "slip": 0.0, "epsilon": 0.0, "volume": float("nan"),
                        "rim_distance": float("nan"), "rim_local": False, "message": "",
+                       "object_shift": 0.0, "object_tilt": 0.0, "disturbed": False,
                        "contacts": (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))}
         captured: list[mujoco.MjData] = []
 
@@ -380,12 +390,14 @@ class GraspSimulator:
             status, state["message"] = "simulation_failure", str(err)
         except mujoco.FatalError as err:
             status, state["message"] = "simulation_failure", f"MuJoCo error: {err}"
+        if status in ("success", "object_slipped", "object_dropped"):
+            self._score(status, state, timing)
         if capture is not None and not captured:
             captured.append(copy.copy(data))
 
         points, normals, mu = state["contacts"]
         objective = objective_for(status, state["epsilon"], state["rim_local"], state["penetration"],
-                                  state["miss_distance"])
+                                  state["miss_distance"], state["disturbed"])
         finger = data.qpos[idx.finger_qpos]
         obj_pose = state.get("object_pose", self._object_rest)
         result = GraspResult(
@@ -411,6 +423,9 @@ class GraspSimulator:
             rim_distance=state["rim_distance"],
             rim_local=state["rim_local"],
             close_steps=state.get("close_steps", 0),
+            object_shift=state["object_shift"],
+            object_tilt=state["object_tilt"],
+            disturbed=state["disturbed"],
             message=state["message"],
             timings=timing,
         )
@@ -440,6 +455,9 @@ class GraspSimulator:
         snapshot("closed")
         state["fingers"] = data.qpos[idx.finger_qpos].copy()
         state["object_pose"] = data.qpos[idx.object_qpos:idx.object_qpos + 7].copy()
+        state["object_shift"], state["object_tilt"] = self._disturbance(state["object_pose"])
+        state["disturbed"] = (state["object_shift"] > settings.max_object_shift
+                              or state["object_tilt"] > settings.max_object_tilt)
 
         points, normals, mu = self._object_contacts()
         if len(points) == 0:
@@ -448,7 +466,6 @@ class GraspSimulator:
         tic = time.perf_counter()
         points, normals, mu = merge_contacts(points, normals, mu, settings.contact_merge_tol)
         state["contacts"] = (points, normals, mu)
-        state["epsilon"] = gws_epsilon(points, normals, mu, self._center, self._torque_scale, settings.cone_edges)
         timing["hull_s"] = time.perf_counter() - tic
         # rim locality in the object's rest frame: where on the object the fingers closed
         state["rim_distance"] = float(np.linalg.norm(points - rim, axis=1).max())
@@ -479,11 +496,29 @@ class GraspSimulator:
         state["slip"] = float(np.linalg.norm(self._object_in_hand() - relative_before))
         if state["slip"] > settings.slip_threshold:
             return "object_slipped"
-        # a second 6-D hull costs as much as epsilon's: the volume is computed for the grasps that held
-        tic = time.perf_counter()
-        state["volume"] = gws_volume(points, normals, mu, self._center, self._torque_scale, settings.cone_edges)
-        timing["hull_s"] += time.perf_counter() - tic
         return "success"
+
+    def _score(self, status: str, state: dict, timing: dict[str, float]) -> None:
+        """GWS epsilon of the closed grasp's contacts, and its volume for a success, once the status is known.
+
+        Scoring after the lift lets a success take both from one 6-D hull, while grasps that fell keep the
+        cheap epsilon (a least-squares distance when the origin is outside, no hull).
+        """
+        tic = time.perf_counter()
+        points, normals, mu = state["contacts"]
+        args = (points, normals, mu, self._center, self._torque_scale, self.settings.cone_edges)
+        if status == "success":
+            state["epsilon"], state["volume"] = gws_epsilon_and_volume(*args)
+        else:
+            state["epsilon"] = gws_epsilon(*args)
+        timing["hull_s"] += time.perf_counter() - tic
+
+    def _disturbance(self, pose: np.ndarray) -> tuple[float, float]:
+        """Centre-of-mass shift (m) and up-axis tilt (rad) of the object at `pose` (qpos) from its rest pose."""
+        rest_rot, rot = _quat_to_mat(self._object_rest[3:]), _quat_to_mat(pose[3:])
+        shift = (pose[:3] + rot @ self._center) - (self._object_rest[:3] + rest_rot @ self._center)
+        cos_tilt = float(np.clip(rest_rot[:, 2] @ rot[:, 2], -1.0, 1.0))
+        return float(np.linalg.norm(shift)), float(np.arccos(cos_tilt))
 
     def _object_in_hand(self) -> np.ndarray:
         """The object's centre of mass in the hand (flange) frame."""
