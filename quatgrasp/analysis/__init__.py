@@ -1,0 +1,1 @@
+"""Analyses of found grasps beyond their nominal score (robustness under perturbation)."""

@@ -1,0 +1,179 @@
+"""Why a found grasp is good: re-simulate it under pose and friction noise and count how often it still holds.
+
+One trial perturbs three things at once, each drawn independently from a generator seeded by `seed`:
+
+- the TCP position: the rim point plus an offset drawn uniformly from the ball of radius `position_noise`
+  (metres; uniform in volume, so most offsets are near the radius);
+- the orientation: q is pre-multiplied (a rotation in the object frame, about the TCP, which stays at the
+  perturbed point) by a rotation whose rotation vector is drawn uniformly from the ball of radius
+  `angle_noise_deg` (so every axis is equally likely and no angle exceeds the limit);
+- friction: the object's and the hand's collision geoms have every friction coefficient (sliding, torsional,
+  rolling) multiplied by one factor drawn uniformly from [1 - friction_scale, 1 + friction_scale]. Hand
+  geoms carry contact priority in the scene, so theirs decide hand-object contacts; scaling both keeps that
+  true whatever the scene's rule.
+
+The model's friction array is restored exactly after every trial, also on errors, so a nominal evaluation
+after a study is bit-identical to one before it (GraspSimulator resets its data per evaluation).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from quatgrasp.errors import InputError
+from quatgrasp.geometry.s3 import quat_multiply
+
+# Scene groups (quatgrasp.sim.scene): the object's geoms and the hand's collision geoms.
+OBJECT_GROUP = 1
+HAND_COLLISION_GROUP = 3
+QUANTILES = (0.1, 0.5, 0.9)
+
+
+@dataclass(frozen=True)
+class RobustnessResult:
+    """Per-trial samples of a perturbation study and the statistics reported beside the nominal epsilon."""
+
+    trials: int
+    position_noise: float
+    angle_noise_deg: float
+    friction_scale: float
+    seed: int
+    statuses: tuple[str, ...]
+    epsilons: np.ndarray  # (trials,) signed GWS epsilon of each trial
+    rim_local: np.ndarray  # (trials,) bool: every contact within the simulator's rim radius
+    position_offsets: np.ndarray  # (trials, 3) metres, object frame
+    rotation_vectors: np.ndarray  # (trials, 3) radians, object frame
+    friction_factors: np.ndarray  # (trials,)
+
+    @property
+    def success_rate(self) -> float:
+        """Share of trials whose status is `success` (NaN without trials)."""
+        return self._share(np.array([status == "success" for status in self.statuses], dtype=bool))
+
+    @property
+    def local_success_rate(self) -> float:
+        """Share of trials that succeed with every contact local to the rim point (NaN without trials)."""
+        success = np.array([status == "success" for status in self.statuses], dtype=bool)
+        return self._share(success & self.rim_local.astype(bool))
+
+    @property
+    def status_counts(self) -> dict[str, int]:
+        """How many trials ended in each status."""
+        return dict(Counter(self.statuses))
+
+    def _share(self, hits: np.ndarray) -> float:
+        return float(np.mean(hits)) if self.trials else float("nan")
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready statistics (no samples): what summary.json holds per rim point."""
+        finite = self.epsilons[np.isfinite(self.epsilons)]
+        quantiles = np.quantile(finite, QUANTILES) if finite.size else np.full(len(QUANTILES), np.nan)
+        plain = _json_float
+        return {
+            "trials": self.trials,
+            "success_rate": plain(self.success_rate),
+            "local_success_rate": plain(self.local_success_rate),
+            "status_counts": self.status_counts,
+            "epsilon_mean": plain(finite.mean()) if finite.size else None,
+            "epsilon_q10": plain(quantiles[0]),
+            "epsilon_median": plain(quantiles[1]),
+            "epsilon_q90": plain(quantiles[2]),
+            "position_noise": self.position_noise,
+            "angle_noise_deg": self.angle_noise_deg,
+            "friction_scale": self.friction_scale,
+            "seed": self.seed,
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """`summary()` plus every trial's perturbation and outcome: what the MCAP log holds."""
+        samples = [
+            {"status": status, "epsilon": _json_float(eps), "rim_local": bool(local),
+             "position_offset": offset.tolist(), "rotation_vector": rotation.tolist(), "friction_factor": float(f)}
+            for status, eps, local, offset, rotation, f in zip(
+                self.statuses, self.epsilons, self.rim_local, self.position_offsets, self.rotation_vectors,
+                self.friction_factors)
+        ]
+        return {**self.summary(), "samples": samples}
+
+
+def _json_float(value: float) -> float | None:
+    """A float for JSON: non-finite values become None."""
+    return float(value) if np.isfinite(value) else None
+
+
+def _check(trials: int, position_noise: float, angle_noise_deg: float, friction_scale: float) -> None:
+    """InputError naming the first bad setting."""
+    if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 0:
+        raise InputError(f"robustness.trials: must be an integer >= 0, got {trials!r}")
+    for name, value, upper in (("position_noise", position_noise, None), ("angle_noise_deg", angle_noise_deg, 180.0)):
+        if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
+            raise InputError(f"robustness.{name}: must be a finite number >= 0, got {value!r}")
+        if upper is not None and value > upper:
+            raise InputError(f"robustness.{name}: must be <= {upper:g}, got {value!r}")
+    if not (isinstance(friction_scale, (int, float)) and 0 <= friction_scale < 1):
+        raise InputError(f"robustness.friction_scale: must be in [0, 1) (friction stays positive), "
+                         f"got {friction_scale!r}")
+
+
+def uniform_ball(rng: np.random.Generator, count: int, radius: float) -> np.ndarray:
+    """`count` points drawn uniformly (by volume) from the 3-D ball of `radius` about the origin."""
+    directions = rng.standard_normal((count, 3))
+    norms = np.linalg.norm(directions, axis=1, keepdims=True)
+    directions = np.divide(directions, norms, out=np.zeros_like(directions), where=norms > 0)
+    return directions * (radius * np.cbrt(rng.random((count, 1))))
+
+
+def rotation_vector_quaternions(rotation_vectors: np.ndarray) -> np.ndarray:
+    """Unit quaternions (w, x, y, z) of rotation vectors (..., 3): angle = norm, axis = direction."""
+    angles = np.linalg.norm(rotation_vectors, axis=-1, keepdims=True)
+    # sin(a/2)/a -> 1/2 as a -> 0; np.sinc(x) = sin(pi x)/(pi x)
+    half_sinc = 0.5 * np.sinc(angles / (2 * np.pi))
+    return np.concatenate([np.cos(angles / 2), half_sinc * rotation_vectors], axis=-1)
+
+
+def perturbed_geoms(model) -> np.ndarray:
+    """Indices of the geoms whose friction a trial scales: the object's and the hand's collision geoms."""
+    groups = np.asarray(model.geom_group)
+    return np.flatnonzero((groups == OBJECT_GROUP) | (groups == HAND_COLLISION_GROUP))
+
+
+def perturbation_trials(sim, rim_point, q, trials: int = 50, position_noise: float = 0.005,
+                        angle_noise_deg: float = 5.0, friction_scale: float = 0.3, seed: int = 0
+                        ) -> RobustnessResult:
+    """Simulate grasp (rim_point, q) `trials` times under pose and friction noise; deterministic in `seed`.
+
+    `sim` is a GraspSimulator; its model's friction is restored exactly after each trial.
+    """
+    _check(trials, position_noise, angle_noise_deg, friction_scale)
+    rim = np.asarray(rim_point, dtype=float)
+    quat = np.asarray(q, dtype=float)
+    if rim.shape != (3,) or not np.all(np.isfinite(rim)):
+        raise InputError(f"rim_point: expected 3 finite numbers, got {rim_point!r}")
+    if quat.shape != (4,) or not np.all(np.isfinite(quat)) or np.linalg.norm(quat) < 1e-12:
+        raise InputError(f"q: expected 4 finite numbers (w, x, y, z), not all zero, got {q!r}")
+    quat = quat / np.linalg.norm(quat)
+    rng = np.random.default_rng(seed)
+    offsets = uniform_ball(rng, trials, float(position_noise))
+    rotations = uniform_ball(rng, trials, float(np.deg2rad(angle_noise_deg)))
+    factors = rng.uniform(1.0 - friction_scale, 1.0 + friction_scale, trials)
+    orientations = quat_multiply(rotation_vector_quaternions(rotations), quat)
+
+    model = sim.model
+    geoms = perturbed_geoms(model)
+    nominal_friction = model.geom_friction.copy()
+    statuses, epsilons, local = [], np.empty(trials), np.zeros(trials, dtype=bool)
+    for trial in range(trials):
+        model.geom_friction[geoms] = nominal_friction[geoms] * factors[trial]
+        try:
+            result = sim.evaluate(rim + offsets[trial], orientations[trial])
+        finally:
+            model.geom_friction[:] = nominal_friction
+        statuses.append(result.status)
+        epsilons[trial] = result.epsilon
+        local[trial] = bool(result.rim_local)
+    return RobustnessResult(trials, float(position_noise), float(angle_noise_deg), float(friction_scale), int(seed),
+                            tuple(statuses), epsilons, local, offsets, rotations, factors)
