@@ -49,6 +49,21 @@ def test_square_par_grasp_of_a_box_succeeds_with_force_closure(square):
     assert square.slip < 0.01
 
 
+def test_a_square_grasp_leaves_the_box_in_place(square):
+    assert square.object_shift < 0.005 and square.object_tilt < np.radians(3)
+    assert not square.disturbed
+
+
+def test_a_grasp_that_shoves_the_object_is_disturbed_and_ranks_lower(square):
+    """The same square grasp with tolerances below its own small shift: flagged, one band lower."""
+    strict = GraspSimulator(box_object(), load_gripper("sdh", "par"),
+                            SimSettings(max_object_shift=square.object_shift / 2))
+    shoved = strict.evaluate((0.0, 0.0, 0.10), PALM_DOWN)
+    assert shoved.status == "success" and shoved.disturbed
+    assert shoved.object_shift == square.object_shift
+    assert 2.0 <= shoved.objective < 2.5 < square.objective
+
+
 def test_contact_normals_point_into_the_object(square, sdh_box):
     points = np.array([c.point for c in square.contacts])
     normals = np.array([c.normal for c in square.contacts])
@@ -158,16 +173,18 @@ def test_bad_inputs_name_the_field(sdh_box):
         SimSettings(rim_radius=0.0)
 
 
-BAND_ORDER = [("success", True), ("success", False), ("object_slipped", False), ("object_dropped", False),
-              ("object_missed", False), ("collision_initially", False), ("simulation_failure", False)]
+BAND_ORDER = [("success", True, False), ("success", False, False), ("success", True, True),
+              ("object_slipped", False, False), ("object_dropped", False, False), ("object_missed", False, False),
+              ("collision_initially", False, False), ("simulation_failure", False, False)]
 
 
 @given(eps=st.floats(-2.0, 2.0), depth=st.floats(0.0, 1.0), distance=st.floats(0.0, 1.0))
 def test_objective_bands_are_ordered_and_finite(eps, depth, distance):
-    values = [objective_for(status, eps, local, depth, distance) for status, local in BAND_ORDER]
+    values = [objective_for(status, eps, local, depth, distance, disturbed)
+              for status, local, disturbed in BAND_ORDER]
     assert all(np.isfinite(values))
     assert all(a >= b for a, b in zip(values, values[1:]))
-    assert {status for status, _ in BAND_ORDER} == set(STATUSES)
+    assert {status for status, _, _ in BAND_ORDER} == set(STATUSES)
 
 
 @given(a=st.floats(-1.0, 1.0), b=st.floats(-1.0, 1.0))

@@ -9,9 +9,10 @@ collides with the table and friction can carry the object.
 Objective (what the optimisers maximise; finite for every orientation, bands ordered by status):
 
     success, local and undisturbed             3 + g(eps)
-    success, not local (e.g. wraps the bowl)   2 + g(eps)
-      or disturbed (closing moved the object more than `max_object_shift` or tilted it more than
-      `max_object_tilt` from where it stood: the grasp yanked it off its place)
+    success, undisturbed, not local            2.5 + g(eps) / 2   (e.g. the hand wraps the whole bowl)
+    success, disturbed                         2 + g(eps) / 2     (closing moved the object more than
+                                               `max_object_shift` or tilted it more than `max_object_tilt`
+                                               from where it stood: the grasp yanked it off its place)
     object_slipped                             1 + g(eps)
     object_dropped                             0 + g(eps)
     object_missed                             -1 - tanh(d / 5 cm)      d: closest hand-object distance
@@ -167,7 +168,9 @@ def objective_for(status: str, epsilon_value: float, rim_local: bool, penetratio
                   miss_distance: float, disturbed: bool = False) -> float:
     """The objective formula of the module docstring."""
     if status == "success":
-        return (3.0 if rim_local and not disturbed else 2.0) + _band(epsilon_value)
+        if disturbed:
+            return 2.0 + 0.5 * _band(epsilon_value)
+        return 3.0 + _band(epsilon_value) if rim_local else 2.5 + 0.5 * _band(epsilon_value)
     if status == "object_slipped":
         return 1.0 + _band(epsilon_value)
     if status == "object_dropped":
