@@ -136,6 +136,19 @@ class OptimizerConfig(_Section):
         return {**defaults, **options}
 
 
+class RobustnessConfig(_Section):
+    """Re-simulate each rim point's best grasp under noise (quatgrasp.analysis.robustness); trials 0 disables.
+
+    Position noise is the radius (m) of a ball around the rim point, angle noise the largest rotation
+    (degrees), friction scale the half-width of the factor range [1 - s, 1 + s].
+    """
+
+    trials: int = Field(50, ge=0)
+    position_noise: float = Field(0.005, ge=0, allow_inf_nan=False)
+    angle_noise_deg: float = Field(5.0, ge=0, le=180, allow_inf_nan=False)
+    friction_scale: float = Field(0.3, ge=0, lt=1)
+
+
 class Config(_Section):
     """A whole experiment. Defaults follow the paper: 5 rim points, 300 evaluations, BaMSOO, SDH PAR."""
 
@@ -145,6 +158,7 @@ class Config(_Section):
     gripper: GripperConfig = Field(default_factory=GripperConfig)
     optimizer: OptimizerConfig = Field(default_factory=OptimizerConfig)
     sim: dict[str, Any] = Field(default_factory=dict, validate_default=True)
+    robustness: RobustnessConfig = Field(default_factory=RobustnessConfig)
 
     @field_validator("sim", mode="after")
     @classmethod
@@ -200,6 +214,7 @@ def _describe(error: dict[str, Any]) -> str:
         "int_from_float": "must be an integer",
         "float_parsing": "must be a number",
         "float_type": "must be a number",
+        "finite_number": "must be a finite number",
         "string_type": "must be a string",
         "model_type": "must be a mapping of keys to values",
         "dict_type": "must be a mapping of keys to values",

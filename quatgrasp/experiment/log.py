@@ -25,6 +25,8 @@ EVALUATION_TOPIC = "/quatgrasp/evaluation"
 EVALUATION_SCHEMA_NAME = "quatgrasp.Evaluation"
 POSE_TOPIC = "/quatgrasp/gripper_pose"
 POSE_SCHEMA_NAME = "foxglove.PoseInFrame"
+ROBUSTNESS_TOPIC = "/quatgrasp/robustness"
+ROBUSTNESS_SCHEMA_NAME = "quatgrasp.Robustness"
 CONFIG_METADATA = "quatgrasp.config"
 RUN_METADATA = "quatgrasp.run"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -81,6 +83,23 @@ EVALUATION_SCHEMA: dict[str, Any] = {
                  "volume", "contacts", "center", "torque_scale", "cone_edges", "wall_time_s"],
 }
 
+ROBUSTNESS_SCHEMA: dict[str, Any] = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": ROBUSTNESS_SCHEMA_NAME,
+    "description": "A rim point's best grasp re-simulated under pose and friction noise "
+                   "(quatgrasp.analysis.robustness), with every trial.",
+    "type": "object",
+    "properties": {
+        "rim_index": {"type": "integer", "minimum": 0},
+        "best_iteration": {"type": "integer", "minimum": 1, "description": "the evaluation perturbed"},
+        "quaternion": _QUATERNION,
+        "trials": {"type": "integer", "minimum": 0},
+        "success_rate": {"type": ["number", "null"]},
+        "samples": {"type": "array", "items": {"type": "object"}},
+    },
+    "required": ["rim_index", "best_iteration", "quaternion", "trials", "success_rate", "samples"],
+}
+
 # Foxglove's well-known schema (https://docs.foxglove.dev/docs/visualization/message-schemas/pose-in-frame).
 _XYZ = {"type": "object", "properties": {axis: {"type": "number"} for axis in "xyz"}}
 POSE_SCHEMA: dict[str, Any] = {
@@ -129,6 +148,9 @@ class EvaluationLog:
         pose_schema = self._writer.register_schema(POSE_SCHEMA_NAME, "jsonschema", json.dumps(POSE_SCHEMA).encode())
         self._evaluation_channel = self._writer.register_channel(EVALUATION_TOPIC, "json", evaluation_schema)
         self._pose_channel = self._writer.register_channel(POSE_TOPIC, "json", pose_schema)
+        robustness_schema = self._writer.register_schema(
+            ROBUSTNESS_SCHEMA_NAME, "jsonschema", json.dumps(ROBUSTNESS_SCHEMA).encode())
+        self._robustness_channel = self._writer.register_channel(ROBUSTNESS_TOPIC, "json", robustness_schema)
         self._writer.add_metadata(CONFIG_METADATA, {"config": json.dumps(resolved_config, sort_keys=True)})
         self._writer.flush()
         self._sequence = 0
@@ -144,6 +166,14 @@ class EvaluationLog:
         if pose is not None:
             self._writer.add_message(self._pose_channel, log_time, json.dumps(pose).encode(), log_time,
                                      self._sequence)
+        self._writer.flush()
+
+    def write_robustness(self, record: dict[str, Any]) -> None:
+        """Append one rim point's robustness study (schema quatgrasp.Robustness) and flush it to disk."""
+        log_time = time.time_ns()
+        self._sequence += 1
+        self._writer.add_message(self._robustness_channel, log_time, json.dumps(record).encode(), log_time,
+                                 self._sequence)
         self._writer.flush()
 
     def mark_complete(self) -> None:
@@ -203,3 +233,22 @@ def read_evaluations(path: Path) -> tuple[list[dict[str, Any]], bool]:
             if finished:
                 raise
     return records, complete
+
+
+def read_robustness(path: Path) -> list[dict[str, Any]]:
+    """Every robustness record in the log (topic /quatgrasp/robustness), in file order; salvages like
+    `read_evaluations` (an unfinished file yields its complete chunks). A missing file holds none."""
+    path = Path(path)
+    if not path.is_file():
+        return []
+    finished, _complete = _finished_and_complete(path)
+    records: list[dict[str, Any]] = []
+    with open(path, "rb") as stream:
+        messages = NonSeekingReader(stream).iter_messages(topics=[ROBUSTNESS_TOPIC], log_time_order=False)
+        try:
+            for _schema, _channel, message in messages:
+                records.append(json.loads(message.data))
+        except Exception:  # noqa: BLE001 - a torn tail after kill -9 raises whatever the parser hits
+            if finished:
+                raise
+    return records

@@ -4,6 +4,8 @@ Everything that can fail on bad input (config, mesh, decomposition, gripper, rim
 the run folder is created, so a bad run leaves nothing behind. Workers send their evaluation records back
 through a queue; the parent alone writes `evaluations.mcap`, flushing after each one. `resume_run` salvages
 an interrupted log, replays it and writes salvaged plus new records to a new file, renamed into place.
+Each rim point's robustness study (its best grasp under perturbation) runs in the same worker after the
+search; the parent logs it on /quatgrasp/robustness, and a resume reuses the logged one.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ import yaml
 
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import Config, load_config
-from quatgrasp.experiment.log import EvaluationLog, read_evaluations
+from quatgrasp.experiment.log import EvaluationLog, read_evaluations, read_robustness
 from quatgrasp.experiment.summary import summarize, write_summary
 from quatgrasp.experiment.tasks import (RimOutcome, RimTask, build_object, build_simulator, rim_points_of,
                                         run_rim_task)
@@ -153,10 +155,15 @@ def _execute(tasks: Sequence[RimTask], log: EvaluationLog, jobs: int, progress: 
         if progress is not None:
             progress.update(record)
 
+    def finish(task: RimTask, outcome: RimOutcome) -> None:
+        if outcome.robustness is not None and outcome.robustness != task.robustness:
+            log.write_robustness(outcome.robustness)
+        outcomes[task.rim_index] = outcome
+
+    outcomes: dict[int, RimOutcome] = {}
     if jobs <= 1 or len(tasks) <= 1:
-        outcomes = {}
         for task in tasks:
-            outcomes[task.rim_index] = run_rim_task(task, emit=accept)
+            finish(task, run_rim_task(task, emit=accept))
         return outcomes
 
     context = multiprocessing.get_context("spawn")
@@ -165,7 +172,6 @@ def _execute(tasks: Sequence[RimTask], log: EvaluationLog, jobs: int, progress: 
         pool = context.Pool(min(jobs, len(tasks)), initializer=_start_worker, initargs=(records,))
     with pool:
         running = {task.rim_index: (task, pool.apply_async(_run_in_worker, (task,))) for task in tasks}
-        outcomes: dict[int, RimOutcome] = {}
         received: Counter[int] = Counter()
 
         def all_received() -> bool:
@@ -180,9 +186,9 @@ def _execute(tasks: Sequence[RimTask], log: EvaluationLog, jobs: int, progress: 
             else:
                 accept(record)
                 received[record["rim_index"]] += 1
-            for index, (_task, result) in running.items():
+            for index, (task, result) in running.items():
                 if index not in outcomes and result.ready():
-                    outcomes[index] = result.get()
+                    finish(task, result.get())
     return outcomes
 
 
@@ -196,12 +202,20 @@ def _replay_of(records: Sequence[dict[str, Any]], rim_index: int, budget: int) -
 
 
 def _run(run_dir: Path, prepared: Prepared, log_path: Path, salvaged: Sequence[dict[str, Any]], jobs: int | None,
-         progress: RunProgress | None) -> None:
-    """Search every rim point, writing salvaged then new records to `log_path` and then summary.json."""
+         progress: RunProgress | None, salvaged_robustness: Sequence[dict[str, Any]] = ()) -> None:
+    """Search every rim point, writing salvaged then new records to `log_path` and then summary.json.
+
+    A salvaged robustness study is kept (rewritten to the new log, reused by its task) only for a rim
+    point whose whole budget was salvaged: a study is made only after a finished search.
+    """
     started = time.perf_counter()
     resolved, budget = prepared.resolved, prepared.resolved["optimizer"]["budget"]
-    tasks = [RimTask(resolved, index, tuple(float(value) for value in point), _replay_of(salvaged, index, budget))
-             for index, point in enumerate(prepared.rim_points)]
+    studies = {int(record["rim_index"]): record for record in salvaged_robustness}
+    tasks = []
+    for index, point in enumerate(prepared.rim_points):
+        replay = _replay_of(salvaged, index, budget)
+        study = studies.get(index) if len(replay) == budget else None
+        tasks.append(RimTask(resolved, index, tuple(float(value) for value in point), replay, study))
     kept = [record for task in tasks for record in task.replay]
     written: list[dict[str, Any]] = []
     outcomes: dict[int, RimOutcome] = {}
@@ -212,6 +226,9 @@ def _run(run_dir: Path, prepared: Prepared, log_path: Path, salvaged: Sequence[d
         with EvaluationLog(log_path, resolved) as log:
             for record in kept:
                 log.write(record)
+            for task in tasks:
+                if task.robustness is not None:
+                    log.write_robustness(task.robustness)
             outcomes = _execute(tasks, log, jobs or default_jobs(), progress, written)
             complete = all(len(outcome.records) == budget for outcome in outcomes.values())
             if complete:
@@ -221,8 +238,14 @@ def _run(run_dir: Path, prepared: Prepared, log_path: Path, salvaged: Sequence[d
             progress.close()
         records = kept + written
         wall_times = [_wall_time(task, outcomes.get(task.rim_index), written) for task in tasks]
+        robustness = {}
+        for task in tasks:
+            outcome = outcomes.get(task.rim_index)
+            study = outcome.robustness if outcome is not None else task.robustness
+            if study is not None:
+                robustness[task.rim_index] = study
         write_summary(run_dir, summarize(resolved, records, prepared.rim_points.tolist(), complete, wall_times,
-                                         time.perf_counter() - started))
+                                         time.perf_counter() - started, robustness))
 
 
 def _wall_time(task: RimTask, outcome: RimOutcome | None, written: Sequence[dict[str, Any]]) -> float:
@@ -259,9 +282,10 @@ def resume_run(run_dir: Path, jobs: int | None = None, progress: RunProgress | N
     partial = log_path.with_name(LOG_FILE + RESUME_SUFFIX)
     # A resume killed in turn leaves its unfinished new file beside the old log: salvage both.
     salvaged = [record for path in (log_path, partial) if path.is_file() for record in read_evaluations(path)[0]]
+    studies = [record for path in (log_path, partial) for record in read_robustness(path)]
     prepared = prepare(config)
     try:
-        _run(run_dir, prepared, partial, salvaged, jobs, progress)
+        _run(run_dir, prepared, partial, salvaged, jobs, progress, studies)
     except KeyboardInterrupt:
         raise RunInterrupted(run_dir) from None
     finally:

@@ -44,11 +44,27 @@ def git_hash() -> str | None:
     return f"{commit}-dirty" if dirty else commit
 
 
-def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequence[dict[str, Any]],
-                        wall_time_s: float) -> dict[str, Any]:
-    """The summary of one rim point's evaluations: best (earliest on ties) and first success."""
+def best_record(records: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
+    """The evaluation of highest objective (the earliest iteration on ties), None if there is none."""
     ordered = sorted(records, key=lambda record: record["iteration"])
-    best = max(ordered, key=lambda record: record["objective"], default=None)
+    return max(ordered, key=lambda record: record["objective"], default=None)
+
+
+def robustness_summary(record: dict[str, Any] | None) -> dict[str, Any] | None:
+    """A logged robustness record without its per-trial samples: what summary.json shows per rim point."""
+    if record is None:
+        return None
+    return {key: value for key, value in record.items() if key not in ("samples", "rim_index", "rim_point")}
+
+
+def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequence[dict[str, Any]],
+                        wall_time_s: float, robustness: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The summary of one rim point's evaluations: best (earliest on ties), first success, and the best
+    grasp's robustness study (None when disabled, not yet run, or run on another grasp than the best)."""
+    ordered = sorted(records, key=lambda record: record["iteration"])
+    best = best_record(ordered)
+    if robustness is not None and (best is None or robustness.get("best_iteration") != best["iteration"]):
+        robustness = None
     first_success = next((record["iteration"] for record in ordered if record["status"] == "success"), None)
     return {
         "rim_index": rim_index,
@@ -62,17 +78,21 @@ def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequenc
         "first_success": first_success,
         "wall_time_s": float(wall_time_s),
         "best_grasp": {key: best.get(key) for key in GRASP_KEYS} if best else None,
+        "robustness": robustness_summary(robustness),
     }
 
 
 def summarize(config_resolved: dict[str, Any], records: Sequence[dict[str, Any]],
               rim_points: Sequence[Sequence[float]], complete: bool, wall_times: Sequence[float],
-              elapsed_s: float | None = None) -> dict[str, Any]:
+              elapsed_s: float | None = None,
+              robustness: dict[int, dict[str, Any]] | None = None) -> dict[str, Any]:
     """The whole run's summary: one entry per rim point (in order) plus config digest, versions, git hash.
 
     `wall_times` are per rim point (they overlap when rim points run in parallel); `elapsed_s` is the
     run's own wall-clock time (the last session's, for a resumed run), their sum when not given.
+    `robustness` maps rim index to its robustness record (MCAP topic /quatgrasp/robustness).
     """
+    robustness = robustness or {}
     optimizer = config_resolved["optimizer"]
     by_rim: dict[int, list[dict[str, Any]]] = {index: [] for index in range(len(rim_points))}
     for record in records:
@@ -86,7 +106,7 @@ def summarize(config_resolved: dict[str, Any], records: Sequence[dict[str, Any]]
         "complete": bool(complete),
         "evaluations": len(records),
         "wall_time_s": float(sum(wall_times) if elapsed_s is None else elapsed_s),
-        "rim_points": [summarize_rim_point(index, point, by_rim[index], wall_times[index])
+        "rim_points": [summarize_rim_point(index, point, by_rim[index], wall_times[index], robustness.get(index))
                        for index, point in enumerate(rim_points)],
         "versions": _versions(),
         "git": git_hash(),

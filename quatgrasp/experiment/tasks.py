@@ -4,6 +4,8 @@
 orientations. Evaluations already in the log (`replay`) are answered from the log instead of being
 simulated again, after checking that the optimiser asks for exactly the logged quaternion: the optimiser is
 deterministic, so a resumed search retraces the interrupted one and then continues where it stopped.
+After the search the best grasp is re-simulated under perturbation (config `robustness`), unless the log
+already holds that study for the same grasp and settings.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from quatgrasp.errors import InputError
+from quatgrasp.experiment.summary import best_record
 from quatgrasp.geometry.s3 import to_hyperspherical
 
 
@@ -25,22 +28,26 @@ class ReplayMismatchError(InputError):
 
 @dataclass(frozen=True)
 class RimTask:
-    """One rim point of a run: the resolved config, which point, and the evaluations to replay."""
+    """One rim point of a run: the resolved config, which point, the evaluations to replay and the logged
+    robustness record (reused when it matches the best grasp, else recomputed)."""
 
     config: dict[str, Any]
     rim_index: int
     rim_point: tuple[float, ...]
     replay: tuple[dict[str, Any], ...] = ()
+    robustness: dict[str, Any] | None = None
 
 
 @dataclass
 class RimOutcome:
-    """What a rim task produced: every record in iteration order (replayed ones first) and its wall time."""
+    """What a rim task produced: every record in iteration order (replayed ones first), the search's wall
+    time, and the best grasp's robustness record (None when disabled)."""
 
     rim_index: int
     rim_point: tuple[float, ...]
     records: list[dict[str, Any]] = field(default_factory=list)
     wall_time_s: float = 0.0
+    robustness: dict[str, Any] | None = None
 
 
 def build_object(config: dict[str, Any]):
@@ -135,4 +142,38 @@ def run_rim_task(task: RimTask, emit: Callable[[dict[str, Any]], None] | None = 
     maximize(objective, method=optimizer["method"], budget=optimizer["budget"], seed=optimizer["seed"],
              callback=on_evaluation, **optimizer["options"])
     outcome.wall_time_s = time.perf_counter() - started
+    outcome.robustness = robustness_record(config, task.rim_index, rim_point, outcome.records, simulator,
+                                           logged=task.robustness)
     return outcome
+
+
+def robustness_settings(config: dict[str, Any]) -> dict[str, Any] | None:
+    """The config's perturbation settings, None when disabled (trials 0 or no `robustness` section)."""
+    settings = config.get("robustness")
+    return dict(settings) if settings and settings.get("trials", 0) > 0 else None
+
+
+def robustness_record(config: dict[str, Any], rim_index: int, rim_point: np.ndarray,
+                      records: Sequence[dict[str, Any]], simulator,
+                      logged: dict[str, Any] | None = None) -> dict[str, Any] | None:
+    """The robustness study of the best of `records` (MCAP record), or None when disabled or none exist.
+
+    A `logged` study of the same grasp with the same settings is returned as it is (resume does not repeat
+    it); the study is seeded with the optimiser's seed, so a recomputed one is identical anyway.
+    """
+    from quatgrasp.analysis.robustness import perturbation_trials
+
+    settings, best = robustness_settings(config), best_record(records)
+    if settings is None or best is None:
+        return None
+    seed = int(config["optimizer"]["seed"])
+    if (logged is not None and logged.get("best_iteration") == best["iteration"]
+            and logged.get("quaternion") == best["quaternion"] and logged.get("seed") == seed
+            and all(logged.get(key) == value for key, value in settings.items())):
+        return logged
+    started = time.perf_counter()
+    study = perturbation_trials(simulator, rim_point, np.asarray(best["quaternion"], dtype=float), seed=seed,
+                                **settings)
+    return {"rim_index": rim_index, "rim_point": [float(value) for value in rim_point],
+            "best_iteration": best["iteration"], "quaternion": best["quaternion"], **study.to_dict(),
+            "wall_time_s": time.perf_counter() - started}
