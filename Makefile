@@ -32,6 +32,7 @@ test-slow: $(STAMP)
 ## Benchmarks: optimisers on known functions, and grasp evaluation speed.
 bench: $(STAMP)
 	$(QG) bench --out runs/bench
+	$(QG) bench --grasp --out runs/bench
 	$(PY) -m pytest -m slow
 
 clean:

@@ -65,8 +65,14 @@ def bench_command(
     scaling: str = typer.Option("300,1000,3000", "--scaling", help="Budgets for BaMSOO's overhead growth ('' = skip)."),
     jobs: int = typer.Option(1, "--jobs", min=1, help="Worker processes (overhead figures are best with 1)."),
     list_variants: bool = typer.Option(False, "--list", help="List functions and variants, then exit."),
+    grasp: bool = typer.Option(False, "--grasp", help="Benchmark the grasp simulator instead: every bundled goblet "
+                               "and pan, 5 rim points x 300 random orientations (--quick: 30); writes "
+                               "grasp_summary.csv and grasp_bench.json."),
 ) -> None:
     """Run every optimiser on test functions over SO(3) with known maxima; print and save the table."""
+    if grasp:
+        grasp_bench(out, orientations=30 if quick else 300)
+        return
     if list_variants:
         for name, text in FUNCTIONS.items():
             typer.echo(f"function {name}: {text}")
@@ -100,4 +106,40 @@ def bench_command(
     (out / "bench.json").write_text(json.dumps(
         {"settings": settings, "summary": rows, "overhead_scaling": growth, "runs": [asdict(r) for r in runs]},
         indent=1))
+    typer.echo(str(out))
+
+
+def grasp_bench(out: Path, orientations: int) -> None:
+    """`quatgrasp bench --grasp`: simulator speed and outcomes per bundled goblet and pan, printed and saved."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from quatgrasp.sim.bench import bench_bundled, machine_info, write_grasp_bench
+
+    started = time.perf_counter()
+    rows = write_grasp_bench(bench_bundled(n=orientations), out, time.perf_counter() - started)
+    machine = machine_info()
+    table = Table(title=f"grasp simulator, SDH par, {rows[0]['evaluations']} evaluations per object "
+                        f"({machine['cpus']} cpus, load {machine['load_average_1_5_15']})")
+    columns = {"object": "object", "mean_cpu_ms": "cpu ms mean", "mean_ms": "wall ms mean",
+               "median_ms_success": "success", "median_ms_collision_initially": "collision",
+               "median_ms_object_missed": "missed", "median_ms_object_dropped": "dropped",
+               "time_share_mj_step": "mj_step", "time_share_precheck": "pre-check", "time_share_hull": "hull",
+               "share_success": "success share", "points_with_positive_epsilon_success": "points eps>0"}
+    for label in columns.values():
+        table.add_column(label, justify="left" if label == "object" else "right")
+    for row in rows:
+        cells = []
+        for key in columns:
+            value = row[key]
+            if value is None:
+                cells.append("-")
+            elif key.startswith(("time_share", "share_")):
+                cells.append(f"{value:.0%}")
+            elif key == "points_with_positive_epsilon_success":
+                cells.append(f"{value} / {row['points']}")
+            else:
+                cells.append(str(value))
+        table.add_row(*cells)
+    Console(width=max(Console().width, 150)).print(table)
     typer.echo(str(out))
