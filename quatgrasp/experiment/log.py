@@ -9,6 +9,7 @@ The log is marked complete (metadata `quatgrasp.run`) only when every rim point 
 from __future__ import annotations
 
 import json
+import struct
 import time
 from pathlib import Path
 from types import TracebackType
@@ -203,7 +204,7 @@ def _finished_and_complete(path: Path) -> tuple[bool, bool]:
     try:
         with open(path, "rb") as stream:
             metadata = list(make_reader(stream).iter_metadata())
-    except (McapError, EOFError, ValueError, OSError, AssertionError, KeyError, IndexError):
+    except (McapError, EOFError, ValueError, OSError, AssertionError, KeyError, IndexError, struct.error):
         return False, False
     return True, any(item.name == RUN_METADATA and item.metadata.get("complete") == "true" for item in metadata)
 

@@ -12,7 +12,7 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 
-from quatgrasp.report.data import RunData, load_run
+from quatgrasp.report.data import RunData, load_run, robustness_cell
 from quatgrasp.report.grasps import RENDERERS, check_renderer
 from quatgrasp.report.writer import write_run_report
 
@@ -32,13 +32,14 @@ def _cell(value: Any, digits: int = 4) -> str:
 def summary_table(run: RunData) -> Table:
     """Rim point, status of its best evaluation, best epsilon, evaluations to first success, wall time.
 
-    "1st success" is the 1-based iteration of the first successful evaluation, "-" when none succeeded.
+    "1st success" is the 1-based iteration of the first successful evaluation, "-" when none succeeded;
+    "robust" is how many perturbed re-simulations of the best grasp succeeded ("-": no study).
     """
     state = "complete" if run.complete else "INCOMPLETE"
     table = Table(title=f"{run.name}: {state} ({run.summary_source})", title_justify="left",
                   box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
     # short headers and no wrapping: the table fits 80 columns (CI logs, pipes)
-    for column in ("rim", "point (m)", "status", "epsilon", "1st success", "evals", "time (s)"):
+    for column in ("rim", "point (m)", "status", "epsilon", "robust", "1st success", "evals", "time (s)"):
         table.add_column(column, justify="left" if column in ("point (m)", "status") else "right", no_wrap=True)
     for row in run.summary["rim_points"]:
         point = row.get("point")
@@ -48,6 +49,7 @@ def summary_table(run: RunData) -> Table:
             " ".join(f"{c:.3f}" for c in point) if point else "-",
             f"[{STATUS_STYLES.get(status, 'default')}]{status}[/]",
             _cell(row.get("best_epsilon")),
+            _cell(robustness_cell(row)),
             _cell(row.get("first_success")),
             _cell(row.get("evaluations")),
             _cell(row.get("wall_time_s"), 3),

@@ -15,7 +15,7 @@ from typing import Any
 import yaml
 
 from quatgrasp.errors import InputError
-from quatgrasp.experiment.log import read_evaluations
+from quatgrasp.experiment.log import read_evaluations, read_robustness
 from quatgrasp.experiment.summary import summarize_rim_point
 
 CONFIG_FILE = "config.yaml"
@@ -76,17 +76,28 @@ def expected_rim_count(config: dict[str, Any]) -> int | None:
     return int(count) if isinstance(count, int) else None
 
 
+def robustness_cell(row: dict[str, Any]) -> str | None:
+    """A rim point's success under perturbation as 'successes/trials' (e.g. '46/50'), None without a study."""
+    study = row.get("robustness")
+    if not study or not study.get("trials"):
+        return None
+    successes = int((study.get("status_counts") or {}).get("success", 0))
+    return f"{successes}/{int(study['trials'])}"
+
+
 def recompute_summary(
     records: Sequence[dict[str, Any]],
     config: dict[str, Any],
     previous: dict[str, Any] | None,
     complete: bool,
+    robustness: Sequence[dict[str, Any]] = (),
 ) -> dict[str, Any]:
-    """A summary.json-shaped dict built from the evaluations themselves.
+    """A summary.json-shaped dict built from the evaluations themselves (and the logged robustness studies).
 
     Rim point coordinates come from the records (`rim_point`), a stale summary.json, or the config's
     explicit points, whichever has them; rim points the config expects but the log lacks are `not_started`.
     """
+    studies = {int(study["rim_index"]): study for study in robustness}
     points: dict[int, Any] = {}
     rim_config = config.get("rim_points") if isinstance(config.get("rim_points"), dict) else {}
     for index, point in enumerate(rim_config.get("points") or []):
@@ -105,7 +116,7 @@ def recompute_summary(
     for index in sorted(indices):
         rim_records = [r for r in records if int(r["rim_index"]) == index]
         row = summarize_rim_point(index, points.get(index, []), rim_records,
-                                  sum(float(r.get("wall_time_s") or 0.0) for r in rim_records))
+                                  sum(float(r.get("wall_time_s") or 0.0) for r in rim_records), studies.get(index))
         row["point"] = row["point"] or None
         rows.append(row)
     summary = {key: value for key, value in (previous or {}).items() if key not in ("rim_points", "complete")}
@@ -178,5 +189,6 @@ def load_run(run_dir: str | Path) -> RunData:
     if complete:
         summary, source = previous, SUMMARY_FILE
     else:
-        summary, source = recompute_summary(records, config, previous, complete=False), "recomputed from the log"
+        summary = recompute_summary(records, config, previous, complete=False, robustness=read_robustness(log_path))
+        source = "recomputed from the log"
     return RunData(run_dir, config, list(records), summary, complete, source, notes)

@@ -7,7 +7,7 @@ import html
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from quatgrasp.report.data import RunData
+from quatgrasp.report.data import RunData, robustness_cell
 from quatgrasp.report.plots import OTHER_STATUS_COLOR, STATUS_COLORS, ordered_statuses, status_counts
 
 STYLE = """
@@ -82,22 +82,28 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[str]], text_columns: S
 
 
 def summary_table(run: RunData) -> str:
-    """The per-rim-point table: the same columns as the terminal table."""
+    """The per-rim-point table: the terminal table's columns plus the best objective and the median
+    epsilon of the perturbed re-simulations."""
     rows = []
     for row in run.summary["rim_points"]:
         point = row.get("point")
+        study = row.get("robustness") or {}
+        rate = study.get("success_rate")
+        robust = robustness_cell(row)
         rows.append([
             str(row["rim_index"]),
             html.escape(", ".join(f"{c:.4f}" for c in point)) if point else "-",
             status_badge(row.get("status")),
             _format(row.get("best_objective")),
             _format(row.get("best_epsilon")),
+            f"{robust} ({rate:.0%})" if robust is not None and rate is not None else "-",
+            _format(study.get("epsilon_median")),
             _format(row.get("first_success")),
             _format(row.get("evaluations")),
             _format(row.get("wall_time_s"), 3),
         ])
-    header = ["rim", "point (m)", "best status", "best objective", "best epsilon", "first success",
-              "evaluations", "wall time (s)"]
+    header = ["rim", "point (m)", "best status", "best objective", "best epsilon", "success under perturbation",
+              "perturbed epsilon (median)", "first success", "evaluations", "wall time (s)"]
     return _table(header, rows, text_columns=(1, 2))
 
 
@@ -149,6 +155,18 @@ def _meta(run: RunData) -> str:
     return f'<table class="meta">{rows}</table>'
 
 
+def _robustness_note(run: RunData) -> str:
+    """What "success under perturbation" means, with the run's own noise settings (empty without a study)."""
+    study = next((row["robustness"] for row in run.summary["rim_points"] if row.get("robustness")), None)
+    if study is None:
+        return ""
+    return (f"<p>Success under perturbation: the best grasp re-simulated {int(study['trials'])} times with its "
+            f"TCP moved within a {1000 * float(study['position_noise']):g} mm ball, its orientation turned by up "
+            f"to {float(study['angle_noise_deg']):g}&deg; about a random axis and the object's and pads' friction "
+            f"scaled by a factor in [{1 - float(study['friction_scale']):g}, {1 + float(study['friction_scale']):g}]"
+            f"; the share of trials that still lift the object.</p>")
+
+
 def build_html(run: RunData, pictures: ReportPictures) -> str:
     """The whole report page as one string."""
     if run.complete:
@@ -168,6 +186,7 @@ def build_html(run: RunData, pictures: ReportPictures) -> str:
 {_meta(run)}
 <h2>Best grasp per rim point</h2>
 {summary_table(run)}
+{_robustness_note(run)}
 <h2>Best grasps</h2>
 {note}
 {overview}
