@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -119,3 +121,133 @@ def test_ball_samples_are_uniform_by_volume():
     """Radii of uniform points in a ball: P(r < R/2) = 1/8."""
     radii = np.linalg.norm(uniform_ball(np.random.default_rng(0), 40_000, 1.0), axis=1)
     assert np.mean(radii < 0.5) == pytest.approx(0.125, abs=0.01)
+
+
+# ----------------------------------------------------------------------------- in a run
+TIMING_KEYS = ("wall_time_s", "timings")
+
+
+def _untimed(record: dict) -> dict:
+    return {key: value for key, value in record.items() if key not in TIMING_KEYS}
+
+
+@pytest.fixture(scope="module")
+def goblet_run(tmp_path_factory) -> Path:
+    """Two rim points of the bundled goblet, budget 6, 4 perturbation trials each, one job."""
+    from quatgrasp.experiment.config import load_config
+    from quatgrasp.experiment.runner import run_experiment
+    from quatgrasp.resources import model_path
+
+    folder = tmp_path_factory.mktemp("robust")
+    config = folder / "goblet.yaml"
+    config.write_text(f"name: goblet\nobject: {{mesh: {model_path('objects/goblet_tall.stl')}}}\n"
+                      "rim_points: {count: 2, seed: 0}\noptimizer: {budget: 6}\n"
+                      "robustness: {trials: 4, angle_noise_deg: 3}\n", encoding="utf-8")
+    return run_experiment(load_config(config), folder / "runs", jobs=1)
+
+
+def test_a_run_logs_and_summarises_each_best_grasps_robustness(goblet_run):
+    from mcap.reader import make_reader
+
+    from quatgrasp.experiment.log import ROBUSTNESS_SCHEMA_NAME, ROBUSTNESS_TOPIC, read_evaluations
+
+    with open(goblet_run / "evaluations.mcap", "rb") as stream:
+        messages = list(make_reader(stream).iter_messages(topics=[ROBUSTNESS_TOPIC]))
+    assert [schema.name for schema, _channel, _message in messages] == [ROBUSTNESS_SCHEMA_NAME] * 2
+    logged = {record["rim_index"]: record for record in (json.loads(m.data) for _s, _c, m in messages)}
+    records, complete = read_evaluations(goblet_run / "evaluations.mcap")
+    summary = json.loads((goblet_run / "summary.json").read_text())
+    assert complete and summary["complete"]
+    for row in summary["rim_points"]:
+        study, log = row["robustness"], logged[row["rim_index"]]
+        assert study["best_iteration"] == row["best_iteration"] and study["quaternion"] == row["best_quaternion"]
+        assert (study["trials"], study["angle_noise_deg"], study["position_noise"]) == (4, 3.0, 0.005)
+        assert len(log["samples"]) == 4 and "samples" not in study
+        successes = sum(sample["status"] == "success" for sample in log["samples"])
+        assert study["success_rate"] == successes / 4 == log["success_rate"]
+
+
+def test_report_shows_success_under_perturbation(goblet_run):
+    from rich.console import Console
+
+    from quatgrasp.report.command import summary_table as terminal_table
+    from quatgrasp.report.data import load_run
+    from quatgrasp.report.html import summary_table as html_table
+
+    run = load_run(goblet_run)
+    console = Console(width=120, record=True)
+    console.print(terminal_table(run))
+    text = console.export_text()
+    successes = [row["robustness"]["status_counts"].get("success", 0) for row in run.summary["rim_points"]]
+    assert "robust" in text and all(f"{count}/4" in text for count in successes)
+    page = html_table(run)
+    assert "success under perturbation" in page and f"{successes[0]}/4 (" in page
+
+
+def test_resume_keeps_a_finished_rim_points_study_and_makes_the_missing_one(goblet_run, tmp_path):
+    """Rim 0 finished with its study, rim 1 cut after 3 evaluations: resume reuses one, computes the other."""
+    from quatgrasp.experiment.config import load_config
+    from quatgrasp.experiment.log import EvaluationLog, read_evaluations, read_robustness
+    from quatgrasp.experiment.runner import resume_run
+    from quatgrasp.report.data import load_run
+
+    records, _ = read_evaluations(goblet_run / "evaluations.mcap")
+    studies = {study["rim_index"]: study for study in read_robustness(goblet_run / "evaluations.mcap")}
+    run_dir = tmp_path / "cut"
+    run_dir.mkdir()
+    (run_dir / "config.yaml").write_text((goblet_run / "config.yaml").read_text())
+    resolved = load_config(run_dir / "config.yaml").resolved()
+    with EvaluationLog(run_dir / "evaluations.mcap", resolved) as log:
+        for record in records:
+            if record["rim_index"] == 0 or record["iteration"] <= 3:
+                log.write(record)
+        log.write_robustness(studies[0])
+    cut = load_run(run_dir)  # killed before summary.json: recomputed, with the logged study
+    assert not cut.complete
+    assert cut.rim_summary(0)["robustness"]["success_rate"] == studies[0]["success_rate"]
+    assert cut.rim_summary(1)["robustness"] is None
+
+    resume_run(run_dir, jobs=1)
+    resumed = {study["rim_index"]: study for study in read_robustness(run_dir / "evaluations.mcap")}
+    assert resumed[0] == studies[0]  # timings included: reused, not re-simulated
+    assert _untimed(resumed[1]) == _untimed(studies[1])  # recomputed, identical (seeded)
+    assert resumed[1]["wall_time_s"] != studies[1]["wall_time_s"]
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["complete"]
+    assert [row["robustness"]["success_rate"] for row in summary["rim_points"]] == \
+        [studies[0]["success_rate"], studies[1]["success_rate"]]
+
+
+def test_trials_zero_disables_the_study(sdh_box):
+    from quatgrasp.experiment.tasks import robustness_record
+
+    config = {"optimizer": {"seed": 0}, "robustness": {"trials": 0, "position_noise": 0.005,
+                                                       "angle_noise_deg": 5.0, "friction_scale": 0.3}}
+    records = [{"iteration": 1, "objective": 1.0, "quaternion": PALM_DOWN.tolist()}]
+    assert robustness_record(config, 0, np.array(SQUARE[0]), records, sdh_box) is None
+    config["robustness"]["trials"] = 2
+    study = robustness_record(config, 0, np.array(SQUARE[0]), records, sdh_box)
+    assert study["trials"] == 2 and study["best_iteration"] == 1 and len(study["samples"]) == 2
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("robustness.trials=-1", "robustness.trials: must be >= 0"),
+    ("robustness.trials=2.5", "robustness.trials: must be an integer"),
+    ("robustness.position_noise=-0.1", "robustness.position_noise: must be >= 0"),
+    ("robustness.angle_noise_deg=181", "robustness.angle_noise_deg: must be <= 180"),
+    ("robustness.friction_scale=1", "robustness.friction_scale: must be < 1"),
+    ("robustness.position_noise=.nan", "robustness.position_noise: must be a finite number"),
+    ("robustness.samples=3", "robustness.samples: unknown key"),
+])
+def test_robustness_config_is_validated(config_file, override, message):
+    from quatgrasp.experiment.config import ConfigError, load_config
+
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        load_config(config_file, [override])
+
+
+def test_robustness_config_defaults(config_file):
+    from quatgrasp.experiment.config import load_config
+
+    assert load_config(config_file).resolved()["robustness"] == {
+        "trials": 50, "position_noise": 0.005, "angle_noise_deg": 5.0, "friction_scale": 0.3}
