@@ -57,3 +57,11 @@ app.command("bench")(bench_command)
 from quatgrasp.sweep.command import sweep_command  # noqa: E402 - registered after the app exists
 
 app.command("sweep")(sweep_command)
+
+from quatgrasp.study.command import best_known_command  # noqa: E402 - registered after the app exists
+
+app.command("best-known")(best_known_command)
+
+from quatgrasp.study.command import study_command  # noqa: E402 - registered after the app exists
+
+app.command("study")(study_command)

@@ -1,0 +1,46 @@
+"""`quatgrasp best-known` and `quatgrasp study`: the yardstick per rim point, and the comparison tables."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+
+def _echo(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def best_known_command(
+    configs: Annotated[list[Path], typer.Argument(
+        help="Run configs or sweep files; each distinct object / rim-point / gripper / sim setup is searched.")],
+    out: Annotated[Path, typer.Option(help="The results file (JSON), e.g. docs/study/best_known.json.")],
+    grid: Annotated[int, typer.Option(help="Rotations of the near-uniform SO(3) grid per rim point.")] = 5000,
+    refine: Annotated[int, typer.Option(help="Local-refinement evaluations per rim point after the grid.")] = 300,
+    starts: Annotated[int, typer.Option(help="Best grid points the refinement starts from.")] = 3,
+    jobs: Annotated[Optional[int], typer.Option(help="Worker processes (default: one per core).")] = None,
+) -> None:
+    """Estimate the best achievable grasp at every rim point: a super-Fibonacci grid, then local refinement.
+
+    Writes one entry per (object, rim point): best objective, its epsilon, status and quaternion.
+    """
+    from quatgrasp.study.best_known import best_known
+
+    best_known(configs, out, grid=grid, refine=refine, starts=starts, jobs=jobs, echo=_echo)
+    print(out)
+
+
+def study_command(
+    sweep_dir: Annotated[Path, typer.Argument(help="A sweep folder, e.g. runs/paper.")],
+    best_known: Annotated[Path, typer.Option(help="The file `quatgrasp best-known` wrote.")] = Path(
+        "docs/study/best_known.json"),
+    out: Annotated[Path, typer.Option(help="Folder for comparison.md, comparison.json, best_so_far.png.")] = Path(
+        "docs/study"),
+) -> None:
+    """Compare the methods of a sweep against the best-known grasps: tables per object and method, and a plot."""
+    from quatgrasp.study.tables import write_study
+
+    for path in write_study(sweep_dir, best_known, out):
+        print(path)

@@ -1,0 +1,246 @@
+"""The comparison: a sweep folder plus a best-known file -> tables per object and method, and a plot.
+
+Everything is computed from the runs' own logs (every evaluation), so the tables also show how fast each
+method gets there: evaluations to the first success and to the first rim grasp, and the best-so-far
+curve. A *rim grasp* is the objective's top band (>= 3): a success whose contacts are local to the rim
+point and that did not yank the object off its place; *success* is any held lift.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402 - after choosing the non-GUI backend
+import numpy as np  # noqa: E402
+import yaml  # noqa: E402
+
+from quatgrasp.errors import InputError  # noqa: E402
+from quatgrasp.experiment.log import read_evaluations  # noqa: E402
+
+#: The objective's lowest band starts here: a rim-local, undisturbed success (quatgrasp.sim.grasp).
+RIM_GRASP_OBJECTIVE = 3.0
+#: How close a rim point of the sweep must be to the best-known file's to be the same point (metres).
+RIM_POINT_TOLERANCE = 1e-6
+COMPARISON_MD, COMPARISON_JSON, BEST_SO_FAR_PNG = "comparison.md", "comparison.json", "best_so_far.png"
+
+
+@dataclass(frozen=True)
+class RimSearch:
+    """One rim point's search in one run: who searched, and what every evaluation found."""
+
+    run: str
+    object: str
+    method: str
+    seed: int
+    rim_index: int
+    rim_point: tuple[float, ...]
+    budget: int
+    objectives: np.ndarray  # (evaluations,) in iteration order
+    epsilons: np.ndarray
+    statuses: tuple[str, ...]
+
+    @property
+    def complete(self) -> bool:
+        """Whether the search used its whole budget (a sweep still running has incomplete ones)."""
+        return self.objectives.size >= self.budget
+
+    @property
+    def best_so_far(self) -> np.ndarray:
+        """The best objective after each evaluation."""
+        return np.maximum.accumulate(self.objectives)
+
+    @property
+    def best_index(self) -> int:
+        """The evaluation with the best objective (earliest on ties), as the run summaries pick it."""
+        return int(np.argmax(self.objectives))
+
+    def first(self, found: np.ndarray) -> int | None:
+        """The 1-based iteration of the first True in `found`, or None."""
+        hits = np.flatnonzero(found)
+        return int(hits[0]) + 1 if hits.size else None
+
+
+def load_searches(sweep_dir: Path, method_axis: str = "optimizer") -> list[RimSearch]:
+    """Every (run, rim point) search of a sweep folder, read from the runs' MCAP logs.
+
+    The object is the run's config name, the method its `method_axis` matrix value (the optimiser's
+    label in the paper sweep). Runs without a log yet are left out.
+    """
+    sweep_dir = Path(sweep_dir)
+    try:
+        document = yaml.safe_load((sweep_dir / "sweep.yaml").read_text(encoding="utf-8"))
+        runs = document["runs"]
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as error:
+        raise InputError(f"{sweep_dir / 'sweep.yaml'}: not a sweep folder written by quatgrasp sweep ({error})") from None
+    searches = []
+    for run in runs:
+        folder = sweep_dir / run["run"]
+        log = folder / "evaluations.mcap"
+        if not log.is_file():
+            continue
+        config = yaml.safe_load((folder / "config.yaml").read_text(encoding="utf-8"))
+        values = run["matrix_values"]
+        method = values.get(method_axis, config["optimizer"]["method"])
+        records, _ = read_evaluations(log)
+        by_rim: dict[int, list[dict[str, Any]]] = {}
+        for record in records:
+            by_rim.setdefault(int(record["rim_index"]), []).append(record)
+        for rim_index, rim_records in sorted(by_rim.items()):
+            rim_records.sort(key=lambda record: record["iteration"])
+            searches.append(RimSearch(
+                run=run["run"], object=config["name"], method=str(method), seed=int(config["optimizer"]["seed"]),
+                rim_index=rim_index, rim_point=tuple(rim_records[0]["rim_point"]),
+                budget=int(config["optimizer"]["budget"]),
+                objectives=np.array([record["objective"] for record in rim_records], dtype=float),
+                epsilons=np.array([record["epsilon"] for record in rim_records], dtype=float),
+                statuses=tuple(record["status"] for record in rim_records)))
+    return searches
+
+
+def _median(values: Sequence[float]) -> float | None:
+    finite = [value for value in values if value is not None and math.isfinite(value)]
+    return float(np.median(finite)) if finite else None
+
+
+def _known_entry(search: RimSearch, best_known: dict[tuple[str, int], dict[str, Any]]) -> dict[str, Any] | None:
+    """The best-known entry of a search's rim point; InputError when the files disagree on where it is."""
+    entry = best_known.get((search.object, search.rim_index))
+    if entry is None:
+        return None
+    if np.max(np.abs(np.subtract(entry["rim_point"], search.rim_point))) > RIM_POINT_TOLERANCE:
+        raise InputError(f"best-known file: {search.object} rim {search.rim_index} is at {entry['rim_point']} "
+                         f"but the sweep searched {list(search.rim_point)}; it was made for other rim points")
+    return entry
+
+
+def comparison_rows(searches: Sequence[RimSearch], best_known: dict[tuple[str, int], dict[str, Any]],
+                    group_by: str = "object") -> list[dict[str, Any]]:
+    """One row per (object, method), or per method over every object with `group_by="all"`.
+
+    Columns: searches (runs x rim points), evaluations, success rate, rim-grasp rate, median best epsilon
+    (of the best-objective grasp, as the run summaries report), median evaluations to the first success
+    and to the first rim grasp (over the searches that found one), and against the best-known file:
+    `matched_best_known` (share of searches whose best objective reaches the best known one), median
+    objective gap (best known minus found: negative when the method beat the yardstick) and median
+    epsilon share (found / best known, over rim points whose best known epsilon is > 0).
+    """
+    groups: dict[tuple[str, str], list[RimSearch]] = {}
+    for search in searches:
+        key = ("all" if group_by == "all" else search.object, search.method)
+        groups.setdefault(key, []).append(search)
+    rows = []
+    for (object_name, method), members in groups.items():
+        success = [search.first(np.array(search.statuses) == "success") for search in members]
+        rim_grasp = [search.first(search.objectives >= RIM_GRASP_OBJECTIVE) for search in members]
+        best_objectives = [float(search.objectives.max()) for search in members]
+        best_epsilons = [float(search.epsilons[search.best_index]) for search in members]
+        known = [_known_entry(search, best_known) for search in members]
+        gaps = [entry["best_objective"] - value for entry, value in zip(known, best_objectives) if entry]
+        shares = [value / entry["best_epsilon"] for entry, value in zip(known, best_epsilons)
+                  if entry and entry["best_epsilon"] > 0 and math.isfinite(value)]
+        rows.append({
+            "object": object_name, "method": method, "searches": len(members),
+            "seeds": len({search.seed for search in members}),
+            "evaluations": int(sum(search.objectives.size for search in members)),
+            "success_rate": float(np.mean([hit is not None for hit in success])),
+            "rim_grasp_rate": float(np.mean([hit is not None for hit in rim_grasp])),
+            "median_best_epsilon": _median(best_epsilons),
+            "median_best_objective": _median(best_objectives),
+            "median_first_success": _median([hit for hit in success if hit is not None]),
+            "median_first_rim_grasp": _median([hit for hit in rim_grasp if hit is not None]),
+            "matched_best_known": float(np.mean([gap <= 1e-9 for gap in gaps])) if gaps else None,
+            "median_objective_gap": _median(gaps),
+            "median_epsilon_share": _median(shares),
+        })
+    rows.sort(key=lambda row: (row["object"], row["method"]))
+    return rows
+
+
+_COLUMNS = (("object", "object", "{}"), ("method", "method", "{}"), ("searches", "n", "{}"),
+            ("success_rate", "success", "{:.0%}"), ("rim_grasp_rate", "rim grasp", "{:.0%}"),
+            ("median_best_epsilon", "median eps", "{:.4f}"),
+            ("median_first_success", "evals to 1st success", "{:.0f}"),
+            ("median_first_rim_grasp", "evals to 1st rim grasp", "{:.0f}"),
+            ("matched_best_known", "reached best known", "{:.0%}"),
+            ("median_objective_gap", "objective gap", "{:.3f}"),
+            ("median_epsilon_share", "eps share of best known", "{:.0%}"))
+
+
+def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
+    """The rows as a Markdown table ('-' where a value does not exist, e.g. no success found)."""
+    lines = ["| " + " | ".join(title for _, title, _ in _COLUMNS) + " |",
+             "|" + "|".join("---" for _ in _COLUMNS) + "|"]
+    for row in rows:
+        cells = ["-" if row[key] is None else form.format(row[key]) for key, _, form in _COLUMNS]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def best_so_far_figure(searches: Sequence[RimSearch]) -> plt.Figure:
+    """Median best-so-far objective vs evaluations per method, one panel per object (complete searches)."""
+    budget = min(search.budget for search in searches)
+    objects = sorted({search.object for search in searches})
+    methods = sorted({search.method for search in searches})
+    columns = min(3, len(objects))
+    rows = math.ceil(len(objects) / columns)
+    figure, axes = plt.subplots(rows, columns, figsize=(3.6 * columns, 2.8 * rows), squeeze=False,
+                                sharex=True)
+    evaluations = np.arange(1, budget + 1)
+    for axis, object_name in zip(axes.flat, objects):
+        for method in methods:
+            curves = [search.best_so_far for search in searches
+                      if search.object == object_name and search.method == method and search.complete]
+            if curves:
+                axis.plot(evaluations, np.median([curve[:budget] for curve in curves], axis=0),
+                          label=f"{method} ({len(curves)})", linewidth=1.2)
+        axis.axhline(RIM_GRASP_OBJECTIVE, color="grey", linewidth=0.6, linestyle=":")
+        axis.set_title(object_name, fontsize=9)
+        axis.set_xscale("log")
+        axis.tick_params(labelsize=7)
+    for axis in axes.flat[len(objects):]:
+        axis.set_visible(False)
+    for axis in axes[-1]:
+        axis.set_xlabel("evaluations", fontsize=8)
+    for axis in axes[:, 0]:
+        axis.set_ylabel("median best objective", fontsize=8)
+    axes.flat[0].legend(fontsize=6, loc="lower right")
+    figure.tight_layout()
+    return figure
+
+
+def write_study(sweep_dir: Path, best_known_path: Path, out_dir: Path) -> list[Path]:
+    """Write comparison.md, comparison.json and best_so_far.png for a sweep folder into `out_dir`."""
+    from quatgrasp.study.best_known import read_best_known
+
+    logged = load_searches(sweep_dir)
+    searches = [search for search in logged if search.complete]
+    if not searches:
+        raise InputError(f"{sweep_dir}: no rim point of this sweep has finished its budget yet")
+    best_known = read_best_known(best_known_path)
+    per_object = comparison_rows(searches, best_known)
+    overall = comparison_rows(searches, best_known, group_by="all")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    seeds = sorted({search.seed for search in searches})
+    unfinished = len(logged) - len(searches)
+    header = (f"Sweep `{Path(sweep_dir).name}`: {len(searches)} finished searches (run x rim point; "
+              f"{unfinished} unfinished left out), seeds {seeds}; best known from "
+              f"`{Path(best_known_path).name}`. Rim grasp = objective >= {RIM_GRASP_OBJECTIVE:g} (local, "
+              "undisturbed success).\n\n")
+    markdown = header + "All objects:\n\n" + markdown_table(overall) + "\nPer object:\n\n" + markdown_table(per_object)
+    paths = [out_dir / COMPARISON_MD, out_dir / COMPARISON_JSON, out_dir / BEST_SO_FAR_PNG]
+    paths[0].write_text(markdown, encoding="utf-8")
+    paths[1].write_text(json.dumps({"overall": overall, "per_object": per_object}, indent=1) + "\n",
+                        encoding="utf-8")
+    figure = best_so_far_figure(searches)
+    figure.savefig(paths[2], dpi=80)
+    plt.close(figure)
+    return paths
