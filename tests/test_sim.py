@@ -225,3 +225,19 @@ def test_the_tcp_is_placed_at_the_rim_point_with_the_flange_at_q(sdh_box, q, rim
     assert np.allclose(tcp, point, atol=1e-5)  # the box settles by microns: its frame is the world's
     unit = np.asarray(q) / np.linalg.norm(q)
     assert abs(abs(np.dot(start.xquat[index.hand_body], unit)) - 1.0) < 1e-9
+
+
+def test_replaying_the_free_close_keeps_the_square_grasp(square):
+    """The replay only skips free finger travel: same status, contacts on the same faces, a close epsilon."""
+    full = GraspSimulator(box_object(), load_gripper("sdh", "par"), SimSettings(replay_free_close=False))
+    simulated = full.evaluate((0.0, 0.0, 0.10), PALM_DOWN)
+    assert square.replayed_steps > 0 and simulated.replayed_steps == 0
+    assert simulated.status == square.status == "success"
+    assert square.close_steps == pytest.approx(simulated.close_steps, abs=20)
+    assert square.epsilon == pytest.approx(simulated.epsilon, rel=0.2)
+
+
+def test_a_close_on_air_is_a_miss_without_simulating_it(sdh_box):
+    far = sdh_box.evaluate((0.0, 0.0, 0.40), PALM_DOWN)
+    assert far.status == "object_missed" and far.timings["step_s"] == 0.0
+    assert far.replayed_steps == far.close_steps == far.steps > 0

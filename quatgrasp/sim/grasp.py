@@ -75,6 +75,10 @@ class SimSettings:
     weld_timeconst: float = 0.01  # stiffness of the hand-to-target weld (s)
     far_distance: float = 1.0  # object further than this from its start: simulation_failure
     check_every: int = 10  # steps between rest / sanity checks
+    # Replay the fingers' free closing (recorded once: a gravity-compensated hand closes the same way in every
+    # orientation) up to the last check where no hand geom is within a safe margin of the object or the
+    # table, and simulate from there. False simulates every step from the open pose.
+    replay_free_close: bool = True
 
     def __post_init__(self) -> None:
         positive = ("timestep", "approach_step", "close_time", "lift_time", "slip_threshold", "impratio",
@@ -96,6 +100,8 @@ class SimSettings:
             raise InputError(f"sim.cone_edges: must be an integer >= 3, got {self.cone_edges!r}")
         if not (isinstance(self.check_every, int) and self.check_every >= 1):
             raise InputError(f"sim.check_every: must be an integer >= 1, got {self.check_every!r}")
+        if not isinstance(self.replay_free_close, bool):
+            raise InputError(f"sim.replay_free_close: must be true or false, got {self.replay_free_close!r}")
 
 
 @dataclass(frozen=True)
@@ -133,6 +139,7 @@ class GraspResult:
     rim_distance: float = float("nan")  # farthest contact from the rim point (m)
     rim_local: bool = False
     close_steps: int = 0  # steps spent closing and settling
+    replayed_steps: int = 0  # of those, free-closing steps replayed from the recording instead of simulated
     object_shift: float = 0.0  # centre-of-mass displacement of the object from its rest pose when closed (m)
     object_tilt: float = 0.0  # angle between the object's up axis at rest and when closed (rad)
     disturbed: bool = False  # object_shift or object_tilt beyond SimSettings' max_object_shift / max_object_tilt
@@ -220,6 +227,7 @@ class GraspSimulator:
         self._center = np.asarray(obj.center_of_mass, dtype=float)
         self._torque_scale = 1.0 / float(obj.r_max)
         self._object_rest = self._settle_object()
+        self._free_close = self._record_free_close()
 
     # ----------------------------------------------------------------- set-up
     def _park_hand(self, data: mujoco.MjData) -> None:
@@ -242,6 +250,102 @@ class GraspSimulator:
         if not np.all(np.isfinite(rest)):
             raise InputError(f"object '{self.obj.name}': unstable on the table (check its mass and inertia)")
         return rest
+
+    def _open_fingers(self, data: mujoco.MjData) -> None:
+        """Actuated joints at the preset's open targets, coupled joints following their leaders."""
+        model, idx = self.model, self.index
+        data.qpos[self._actuated_qpos] = self._open
+        for follower, leader, poly in idx.coupled_joints:
+            lead = data.qpos[leader] - model.qpos0[leader]
+            data.qpos[follower] = model.qpos0[follower] + np.polyval(poly[::-1], lead)
+        data.ctrl[idx.actuator_ids] = self._open
+
+    def _record_free_close(self) -> tuple[np.ndarray, np.ndarray, float] | None:
+        """The fingers' closing in free space, sampled every `check_every` steps until they rest.
+
+        Returns finger qpos and qvel per sample (row k = after k * check_every steps) and the contact margin
+        that makes the replay safe: the largest distance any point of a hand collision geom moves between
+        two samples (its centre's move plus rotation angle times its bounding radius), doubled, plus 1 mm.
+        None when the free closing itself is unstable: every episode then simulates (and reports) it.
+        """
+        model, data, idx, settings = self.model, self.data, self.index, self.settings
+        mujoco.mj_resetData(model, data)
+        self._park_hand(data)
+        self._open_fingers(data)
+        data.ctrl[idx.actuator_ids] = self._close
+        geoms = idx.hand_collision_geoms
+        chunk = settings.check_every
+        close_steps = int(np.ceil(settings.close_time / model.opt.timestep))
+        min_steps = int(np.ceil(settings.min_close_time / model.opt.timestep))
+        qpos, qvel, frames = [], [], []
+
+        def sample() -> None:
+            mujoco.mj_kinematics(model, data)
+            hand_rot = data.xmat[idx.hand_body].reshape(3, 3)
+            pos = (data.geom_xpos[geoms] - data.xpos[idx.hand_body]) @ hand_rot
+            rot = np.einsum("ji,gjk->gik", hand_rot, data.geom_xmat[geoms].reshape(-1, 3, 3))
+            qpos.append(data.qpos[idx.finger_qpos].copy())
+            qvel.append(data.qvel[idx.finger_dofs].copy())
+            frames.append((pos, rot))
+
+        sample()
+        done = 0
+        while done < close_steps:
+            mujoco.mj_step(model, data, nstep=chunk)
+            done += chunk
+            sample()
+            if done >= min_steps and np.abs(data.qvel[idx.finger_dofs]).max(initial=0.0) < settings.rest_velocity:
+                break
+        unstable = any(data.warning[w].number for w in _FAILURE_WARNINGS)
+        if unstable or not (np.all(np.isfinite(qpos)) and np.all(np.isfinite(qvel))):
+            return None
+        radius = model.geom_rbound[geoms]
+        move = 0.0
+        for (pos0, rot0), (pos1, rot1) in zip(frames, frames[1:]):
+            cos_angle = (np.einsum("gij,gij->g", rot0, rot1) - 1.0) / 2.0
+            angle = np.arccos(np.clip(cos_angle, -1.0, 1.0))
+            move = max(move, float(np.max(np.linalg.norm(pos1 - pos0, axis=1) + angle * radius)))
+        return np.array(qpos), np.array(qvel), 2.0 * move + 0.001
+
+    def _first_near_sample(self) -> int:
+        """Index of the first free-closing sample where a hand geom comes within the margin of the object or
+        table (the number of samples if none does); the hand must already be placed."""
+        model, data, idx = self.model, self.data, self.index
+        samples, _, margin = self._free_close
+        geoms = idx.hand_collision_geoms
+        saved = model.geom_margin[geoms].copy()
+        model.geom_margin[geoms] = margin
+        try:
+            for k, qpos in enumerate(samples):
+                data.qpos[idx.finger_qpos] = qpos
+                mujoco.mj_kinematics(model, data)
+                mujoco.mj_collision(model, data)
+                if self._hand_contacts(idx.is_object_geom | idx.is_table_geom).size:
+                    return k
+            return len(samples)
+        finally:
+            model.geom_margin[geoms] = saved
+
+    def _replay_free_close(self, timing: dict[str, float]) -> tuple[int, bool]:
+        """Jump the placed, closing hand to the last free-closing sample that is safely clear of everything.
+
+        Returns the steps skipped and whether the whole closing stayed clear (then the fingers are left at
+        rest where they stopped, kinematics updated: a miss without simulating).
+        """
+        model, data, idx = self.model, self.data, self.index
+        tic = time.perf_counter()
+        samples, velocities, _ = self._free_close
+        near = self._first_near_sample()
+        untouched = near == len(samples)
+        start = len(samples) - 1 if untouched else max(near - 1, 0)
+        data.qpos[idx.finger_qpos] = samples[start]
+        data.qvel[idx.finger_dofs] = velocities[start]
+        skipped = start * self.settings.check_every
+        data.time = skipped * model.opt.timestep
+        if untouched:
+            mujoco.mj_forward(model, data)
+        timing["replay_s"] = time.perf_counter() - tic
+        return skipped, untouched
 
     # ------------------------------------------------------------- public API
     def evaluate(self, rim_point, q) -> GraspResult:
@@ -347,7 +451,7 @@ class GraspSimulator:
         tic = time.perf_counter()
         settings, model, data, idx = self.settings, self.model, self.data, self.index
         rim, quat, flange = self._pose(rim_point, q)
-        timing = {"precheck_s": 0.0, "step_s": 0.0, "hull_s": 0.0}
+        timing = {"precheck_s": 0.0, "step_s": 0.0, "hull_s": 0.0, "replay_s": 0.0}
         state: dict = {"penetration": 0.0, "miss_distance": 0.0, "slip": 0.0, "epsilon": 0.0, "volume": float("nan"),
                        "rim_distance": float("nan"), "rim_local": False, "message": "",
                        "object_shift": 0.0, "object_tilt": 0.0, "disturbed": False,
@@ -360,11 +464,7 @@ class GraspSimulator:
 
         mujoco.mj_resetData(model, data)
         data.qpos[idx.object_qpos:idx.object_qpos + 7] = self._object_rest
-        data.qpos[self._actuated_qpos] = self._open
-        for follower, leader, poly in idx.coupled_joints:
-            lead = data.qpos[leader] - model.qpos0[leader]
-            data.qpos[follower] = model.qpos0[follower] + np.polyval(poly[::-1], lead)
-        data.ctrl[idx.actuator_ids] = self._open
+        self._open_fingers(data)
         pos_w, quat_w = self._to_world(flange, quat)
         normal_w = _quat_to_mat(quat_w) @ self.gripper.palm_normal
         start = self._object_rest[:3]
@@ -426,6 +526,7 @@ class GraspSimulator:
             rim_distance=state["rim_distance"],
             rim_local=state["rim_local"],
             close_steps=state.get("close_steps", 0),
+            replayed_steps=state.get("replayed_steps", 0),
             object_shift=state["object_shift"],
             object_tilt=state["object_tilt"],
             disturbed=state["disturbed"],
@@ -443,6 +544,15 @@ class GraspSimulator:
         close_steps = int(np.ceil(settings.close_time / model.opt.timestep))
         min_steps = int(np.ceil(settings.min_close_time / model.opt.timestep))
         done = 0
+        if settings.replay_free_close and self._free_close is not None:
+            done, untouched = self._replay_free_close(timing)
+            state["replayed_steps"] = done
+            if untouched:  # the fingers closed to rest without coming near the object or the table
+                state["close_steps"] = done
+                snapshot("closed")
+                state["fingers"] = data.qpos[idx.finger_qpos].copy()
+                state["miss_distance"] = self._miss_distance()
+                return "object_missed"
         while done < close_steps:
             self._step(chunk, timing)
             done += chunk
