@@ -35,5 +35,14 @@ bench: $(STAMP)
 	$(QG) bench --grasp --out runs/bench
 	$(PY) -m pytest -m slow
 
+## The paper's study: every method on the bundled goblets and pans (resumable), set against the best-known
+## grasps (docs/study/best_known.json, computed once if missing), into docs/study/.
+docs/study/best_known.json: | $(STAMP)
+	$(QG) best-known configs/sweeps/paper.yaml --grid 1500 --refine 150 --out $@
+
+study: $(STAMP) docs/study/best_known.json
+	$(QG) sweep configs/sweeps/paper.yaml --out runs
+	$(QG) study runs/paper --best-known docs/study/best_known.json --out docs/study
+
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis

@@ -15,6 +15,7 @@ from quatgrasp.errors import InputError
 from quatgrasp.experiment.log import read_evaluations
 from quatgrasp.geometry.s3 import canonicalize, random_quaternions, rotation_angle
 from quatgrasp.study.best_known import BestKnownTask, read_best_known, run_best_known_task, targets_of, tasks_of
+from quatgrasp.study.figure import best_grasps_figure
 from quatgrasp.study.grid import covering_radius_bound, refine_locally, super_fibonacci_rotations
 from quatgrasp.study.tables import comparison_rows, load_searches, markdown_table, write_study
 from tests.sweep_helpers import invoke, write_base_config, write_sweep
@@ -169,3 +170,12 @@ def test_best_known_file_for_other_rim_points_is_refused(tiny_study, tmp_path: P
     moved.write_text(json.dumps(document))
     with pytest.raises(InputError, match="tiny rim 0 is at"):
         comparison_rows(load_searches(sweep_dir), read_best_known(moved))
+
+
+def test_figure_tiles_one_overview_per_object(tiny_study, tmp_path: Path):
+    sweep_dir, _ = tiny_study
+    out = best_grasps_figure(sweep_dir, tmp_path / "figure2.png", method="soo", seed=1, renderer="matplotlib",
+                             method_axis="optimizer.method")
+    assert out.stat().st_size > 5000
+    with pytest.raises(InputError, match="no run of method bamsoo"):
+        best_grasps_figure(sweep_dir, tmp_path / "none.png", method="bamsoo", method_axis="optimizer.method")

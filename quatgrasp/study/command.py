@@ -38,9 +38,15 @@ def study_command(
         "docs/study/best_known.json"),
     out: Annotated[Path, typer.Option(help="Folder for comparison.md, comparison.json, best_so_far.png.")] = Path(
         "docs/study"),
+    figure: Annotated[bool, typer.Option(help="Also render figure2.png: each object with its best grasps.")] = True,
+    figure_method: Annotated[str, typer.Option(help="The method whose runs figure2.png shows.")] = "bamsoo",
+    renderer: Annotated[str, typer.Option(help="auto, mujoco or matplotlib (for figure2.png).")] = "auto",
 ) -> None:
-    """Compare the methods of a sweep against the best-known grasps: tables per object and method, and a plot."""
+    """Compare the methods of a sweep against the best-known grasps: tables per object and method, and plots."""
+    from quatgrasp.study.figure import FIGURE_PNG, best_grasps_figure
     from quatgrasp.study.tables import write_study
 
     for path in write_study(sweep_dir, best_known, out):
         print(path)
+    if figure:
+        print(best_grasps_figure(sweep_dir, out / FIGURE_PNG, method=figure_method, renderer=renderer))

@@ -1,0 +1,58 @@
+"""The paper's Figure 2 for a sweep: each object with the best grasp of each of its rim points, tiled.
+
+Each tile is the run report's overview (`quatgrasp.report.grasps`): the run's best orientations
+re-simulated to the closed fingers and drawn on the object. One method and one seed pick the runs.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.image as mpimg  # noqa: E402 - after choosing the non-GUI backend
+import matplotlib.pyplot as plt  # noqa: E402
+import yaml  # noqa: E402
+
+from quatgrasp.errors import InputError  # noqa: E402
+
+FIGURE_PNG = "figure2.png"
+
+
+def best_grasps_figure(sweep_dir: Path, out: Path, method: str = "bamsoo", seed: int = 0,
+                       renderer: str = "auto", method_axis: str = "optimizer") -> Path:
+    """Tile the best-grasp overviews of the sweep's runs of `method` and `seed` (one per object) into `out`."""
+    from quatgrasp.report.data import load_run
+    from quatgrasp.report.grasps import render_grasp_pictures, simulate_best_grasps
+
+    sweep_dir = Path(sweep_dir)
+    runs = yaml.safe_load((sweep_dir / "sweep.yaml").read_text(encoding="utf-8"))["runs"]
+    chosen = [run for run in runs if str(run["matrix_values"].get(method_axis)) == method
+              and run["matrix_values"].get("optimizer.seed", seed) == seed
+              and (sweep_dir / run["run"] / "evaluations.mcap").is_file()]
+    if not chosen:
+        raise InputError(f"{sweep_dir}: no run of method {method} with seed {seed} has a log yet")
+    tiles = []
+    for run in chosen:
+        data = load_run(sweep_dir / run["run"])
+        best = simulate_best_grasps(data)
+        if best is None:
+            continue
+        overview = render_grasp_pictures(data, best, renderer).overview
+        tiles.append((data.config["name"], mpimg.imread(io.BytesIO(overview.png), format="png")))
+    columns = min(3, len(tiles))
+    rows = -(-len(tiles) // columns)
+    figure, axes = plt.subplots(rows, columns, figsize=(3.2 * columns, 2.5 * rows), squeeze=False)
+    for axis in axes.flat:
+        axis.set_axis_off()
+    for axis, (name, image) in zip(axes.flat, tiles):
+        axis.imshow(image)
+        axis.set_title(name, fontsize=9)
+    figure.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out, dpi=100)
+    plt.close(figure)
+    return out
