@@ -6,6 +6,7 @@
 # 6 objects x 5 variants x 3 seeds = 90 runs, 450 rim points, 135,000 grasps.
 #   quatgrasp sweep configs/sweeps/paper.yaml              # -> runs/paper/, re-run to resume
 #   quatgrasp report runs/paper
+#   quatgrasp study runs/paper          # tables and plots against docs/study/best_known.json (`make study`)
 name: paper
 base:
   - ../goblet_tall.yaml
