@@ -201,6 +201,18 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+@dataclass(frozen=True)
+class _FreeClose:
+    """The fingers' recorded free closing: per-step finger state and the contact margins that make skipping
+    it safe (twice the farthest a hand geom point moves in `stride` steps, or in one, plus 1 mm)."""
+
+    qpos: np.ndarray  # (steps + 1, finger joints): row s = after s steps
+    qvel: np.ndarray
+    stride: int
+    coarse_margin: float
+    fine_margin: float
+
+
 class _Unstable(Exception):
     """The simulation went unstable (NaN, MuJoCo warning, object flung away)."""
 
@@ -260,13 +272,12 @@ class GraspSimulator:
             data.qpos[follower] = model.qpos0[follower] + np.polyval(poly[::-1], lead)
         data.ctrl[idx.actuator_ids] = self._open
 
-    def _record_free_close(self) -> tuple[np.ndarray, np.ndarray, float] | None:
-        """The fingers' closing in free space, sampled every `check_every` steps until they rest.
+    def _record_free_close(self) -> _FreeClose | None:
+        """The fingers' closing in free space, step by step until they rest (checked every `check_every`).
 
-        Returns finger qpos and qvel per sample (row k = after k * check_every steps) and the contact margin
-        that makes the replay safe: the largest distance any point of a hand collision geom moves between
-        two samples (its centre's move plus rotation angle times its bounding radius), doubled, plus 1 mm.
-        None when the free closing itself is unstable: every episode then simulates (and reports) it.
+        Per step: finger qpos, qvel and a bound on how far any point of a hand collision geom moved (its
+        centre's move plus rotation angle times its bounding radius). None when the free closing itself is
+        unstable: every episode then simulates (and reports) it.
         """
         model, data, idx, settings = self.model, self.data, self.index, self.settings
         mujoco.mj_resetData(model, data)
@@ -277,75 +288,92 @@ class GraspSimulator:
         chunk = settings.check_every
         close_steps = int(np.ceil(settings.close_time / model.opt.timestep))
         min_steps = int(np.ceil(settings.min_close_time / model.opt.timestep))
-        qpos, qvel, frames = [], [], []
+        qpos, qvel, positions, rotations = [], [], [], []
 
         def sample() -> None:
             mujoco.mj_kinematics(model, data)
             hand_rot = data.xmat[idx.hand_body].reshape(3, 3)
-            pos = (data.geom_xpos[geoms] - data.xpos[idx.hand_body]) @ hand_rot
-            rot = np.einsum("ji,gjk->gik", hand_rot, data.geom_xmat[geoms].reshape(-1, 3, 3))
+            positions.append((data.geom_xpos[geoms] - data.xpos[idx.hand_body]) @ hand_rot)
+            rotations.append(np.einsum("ji,gjk->gik", hand_rot, data.geom_xmat[geoms].reshape(-1, 3, 3)))
             qpos.append(data.qpos[idx.finger_qpos].copy())
             qvel.append(data.qvel[idx.finger_dofs].copy())
-            frames.append((pos, rot))
 
         sample()
         done = 0
         while done < close_steps:
-            mujoco.mj_step(model, data, nstep=chunk)
+            for _ in range(chunk):
+                mujoco.mj_step(model, data)
+                sample()
             done += chunk
-            sample()
             if done >= min_steps and np.abs(data.qvel[idx.finger_dofs]).max(initial=0.0) < settings.rest_velocity:
                 break
         unstable = any(data.warning[w].number for w in _FAILURE_WARNINGS)
         if unstable or not (np.all(np.isfinite(qpos)) and np.all(np.isfinite(qvel))):
             return None
-        radius = model.geom_rbound[geoms]
-        move = 0.0
-        for (pos0, rot0), (pos1, rot1) in zip(frames, frames[1:]):
-            cos_angle = (np.einsum("gij,gij->g", rot0, rot1) - 1.0) / 2.0
-            angle = np.arccos(np.clip(cos_angle, -1.0, 1.0))
-            move = max(move, float(np.max(np.linalg.norm(pos1 - pos0, axis=1) + angle * radius)))
-        return np.array(qpos), np.array(qvel), 2.0 * move + 0.001
+        pos, rot = np.array(positions), np.array(rotations)
+        cos_angle = (np.einsum("sgij,sgij->sg", rot[:-1], rot[1:]) - 1.0) / 2.0
+        angle = np.arccos(np.clip(cos_angle, -1.0, 1.0))
+        step_move = (np.linalg.norm(pos[1:] - pos[:-1], axis=2) + angle * model.geom_rbound[geoms]).max(axis=1)
+        windows = np.add.reduceat(step_move, np.arange(0, len(step_move), chunk))
+        return _FreeClose(qpos=np.array(qpos), qvel=np.array(qvel), stride=chunk,
+                          coarse_margin=2.0 * float(windows.max()) + 0.001,
+                          fine_margin=2.0 * float(step_move.max()) + 0.001)
 
-    def _first_near_sample(self) -> int:
-        """Index of the first free-closing sample where a hand geom comes within the margin of the object or
-        table (the number of samples if none does); the hand must already be placed."""
+    def _near(self, qpos: np.ndarray) -> bool:
+        """Whether a hand geom, fingers at `qpos`, is within the (temporarily set) margin of object or table."""
         model, data, idx = self.model, self.data, self.index
-        samples, _, margin = self._free_close
-        geoms = idx.hand_collision_geoms
+        data.qpos[idx.finger_qpos] = qpos
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_collision(model, data)
+        return self._hand_contacts(idx.is_object_geom | idx.is_table_geom).size > 0
+
+    def _last_clear_step(self) -> int | None:
+        """The last free-closing step up to which the placed hand provably touched nothing, None if it never
+        comes near (the whole closing is free).
+
+        Coarse: every `stride` steps with a margin above the farthest any geom point moves in `stride` steps;
+        the first near sample k means steps up to (k - 1) * stride were clear. Fine: the steps after that,
+        one by one with a margin above one step's move, up to the first near one.
+        """
+        model, free = self.model, self._free_close
+        geoms = self.index.hand_collision_geoms
         saved = model.geom_margin[geoms].copy()
-        model.geom_margin[geoms] = margin
         try:
-            for k, qpos in enumerate(samples):
-                data.qpos[idx.finger_qpos] = qpos
-                mujoco.mj_kinematics(model, data)
-                mujoco.mj_collision(model, data)
-                if self._hand_contacts(idx.is_object_geom | idx.is_table_geom).size:
-                    return k
-            return len(samples)
+            model.geom_margin[geoms] = free.coarse_margin
+            coarse = range(0, len(free.qpos), free.stride)
+            near = next((k for k in coarse if self._near(free.qpos[k])), None)
+            if near is None:
+                return None
+            if near == 0:
+                return 0
+            model.geom_margin[geoms] = free.fine_margin
+            clear = near - free.stride
+            for step in range(clear + 1, near + 1):
+                if self._near(free.qpos[step]):
+                    break
+                clear = step
+            return clear
         finally:
             model.geom_margin[geoms] = saved
 
     def _replay_free_close(self, timing: dict[str, float]) -> tuple[int, bool]:
-        """Jump the placed, closing hand to the last free-closing sample that is safely clear of everything.
+        """Jump the placed, closing hand to the last free-closing step that is safely clear of everything.
 
         Returns the steps skipped and whether the whole closing stayed clear (then the fingers are left at
         rest where they stopped, kinematics updated: a miss without simulating).
         """
-        model, data, idx = self.model, self.data, self.index
+        model, data, idx, free = self.model, self.data, self.index, self._free_close
         tic = time.perf_counter()
-        samples, velocities, _ = self._free_close
-        near = self._first_near_sample()
-        untouched = near == len(samples)
-        start = len(samples) - 1 if untouched else max(near - 1, 0)
-        data.qpos[idx.finger_qpos] = samples[start]
-        data.qvel[idx.finger_dofs] = velocities[start]
-        skipped = start * self.settings.check_every
-        data.time = skipped * model.opt.timestep
+        clear = self._last_clear_step()
+        untouched = clear is None
+        start = len(free.qpos) - 1 if untouched else clear
+        data.qpos[idx.finger_qpos] = free.qpos[start]
+        data.qvel[idx.finger_dofs] = free.qvel[start]
+        data.time = start * model.opt.timestep
         if untouched:
             mujoco.mj_forward(model, data)
         timing["replay_s"] = time.perf_counter() - tic
-        return skipped, untouched
+        return start, untouched
 
     # ------------------------------------------------------------- public API
     def evaluate(self, rim_point, q) -> GraspResult:
