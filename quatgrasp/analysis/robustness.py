@@ -7,10 +7,12 @@ One trial perturbs three things at once, each drawn independently from a generat
 - the orientation: q is pre-multiplied (a rotation in the object frame, about the TCP, which stays at the
   perturbed point) by a rotation whose rotation vector is drawn uniformly from the ball of radius
   `angle_noise_deg` (so every axis is equally likely and no angle exceeds the limit);
-- friction: the object's and the hand's collision geoms have every friction coefficient (sliding, torsional,
-  rolling) multiplied by one factor drawn uniformly from [1 - friction_scale, 1 + friction_scale]. Hand
-  geoms carry contact priority in the scene, so theirs decide hand-object contacts; scaling both keeps that
-  true whatever the scene's rule.
+- friction: the hand's collision geoms (pads and links) have every friction coefficient (sliding,
+  torsional, rolling) multiplied by one factor drawn uniformly from [1 - friction_scale, 1 + friction_scale].
+  The scene gives hand geoms contact priority and sets their friction to the pad-object combination, so
+  this scales the friction of every hand-object contact by exactly that factor. The object's own geom
+  friction is left nominal: with the hand's priority it only decides object-table contacts, which are not
+  the grasp's (scaling it too changed 1 of 250 trial outcomes on the example's best grasps).
 
 The model's friction array is restored exactly after every trial, also on errors, so a nominal evaluation
 after a study is bit-identical to one before it (GraspSimulator resets its data per evaluation).
@@ -27,8 +29,7 @@ import numpy as np
 from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import quat_multiply
 
-# Scene groups (quatgrasp.sim.scene): the object's geoms and the hand's collision geoms.
-OBJECT_GROUP = 1
+# Scene group of the hand's collision geoms (quatgrasp.sim.scene; the object is group 1).
 HAND_COLLISION_GROUP = 3
 QUANTILES = (0.1, 0.5, 0.9)
 
@@ -136,9 +137,8 @@ def rotation_vector_quaternions(rotation_vectors: np.ndarray) -> np.ndarray:
 
 
 def perturbed_geoms(model) -> np.ndarray:
-    """Indices of the geoms whose friction a trial scales: the object's and the hand's collision geoms."""
-    groups = np.asarray(model.geom_group)
-    return np.flatnonzero((groups == OBJECT_GROUP) | (groups == HAND_COLLISION_GROUP))
+    """Indices of the geoms whose friction a trial scales: the hand's collision geoms."""
+    return np.flatnonzero(np.asarray(model.geom_group) == HAND_COLLISION_GROUP)
 
 
 def perturbation_trials(sim, rim_point, q, trials: int = 50, position_noise: float = 0.005,
