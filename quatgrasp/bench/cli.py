@@ -125,6 +125,7 @@ def grasp_bench(out: Path, orientations: int) -> None:
                "median_ms_success": "success", "median_ms_collision_initially": "collision",
                "median_ms_object_missed": "missed", "median_ms_object_dropped": "dropped",
                "time_share_mj_step": "mj_step", "time_share_precheck": "pre-check", "time_share_hull": "hull",
+               "time_share_free_close_replay": "replay",
                "share_success": "success share", "points_with_positive_epsilon_success": "points eps>0"}
     for label in columns.values():
         table.add_column(label, justify="left" if label == "object" else "right")

@@ -26,8 +26,8 @@ def bench_simulator(obj, gripper: Gripper, rim_points, n: int = 300, seed: int =
     """Evaluate `n` uniform random orientations at each rim point and summarise time and outcomes.
 
     Returns mean ms per evaluation, per-status median ms and share of evaluations, the share of the
-    evaluation time spent in mj_step, in the initial-collision pre-check and in the wrench-space hull,
-    the steps per evaluation, the mean CPU ms (process time: fair on a loaded machine), and per rim point
+    evaluation time spent in mj_step, in the initial-collision pre-check, in the wrench-space hull and
+    in the free-close replay (its collision scans), the steps per evaluation, the mean CPU ms (process time: fair on a loaded machine), and per rim point
     the best objective, whether some orientation succeeded with epsilon > 0 (the `make bench` criterion)
     and whether one did so locally (every contact within `settings.rim_radius` of the point).
     """
@@ -46,7 +46,7 @@ def bench_simulator(obj, gripper: Gripper, rim_points, n: int = 300, seed: int =
             cpu = time.process_time() - cpu
             rows.append((result.status, result.wall_time_s, result.timings["step_s"],
                          result.timings["precheck_s"], result.timings["hull_s"], result.steps, cpu,
-                         result.rim_local, result.disturbed))
+                         result.rim_local, result.disturbed, result.timings.get("replay_s", 0.0)))
             best = max(best, result.objective)
             held = result.status == "success" and result.epsilon > 0
             found |= held
@@ -55,8 +55,8 @@ def bench_simulator(obj, gripper: Gripper, rim_points, n: int = 300, seed: int =
                           "success_with_positive_epsilon": bool(found),
                           "local_success_with_positive_epsilon": bool(local)})
     status = np.array([r[0] for r in rows])
-    wall, step, pre, hull, steps, cpu, local, disturbed = (np.array([r[i] for r in rows], dtype=float)
-                                                           for i in range(1, 9))
+    wall, step, pre, hull, steps, cpu, local, disturbed, replay = (np.array([r[i] for r in rows], dtype=float)
+                                                                   for i in range(1, 10))
     success = status == "success"
     total = wall.sum()
     return {
@@ -71,7 +71,7 @@ def bench_simulator(obj, gripper: Gripper, rim_points, n: int = 300, seed: int =
                                 if np.any(status == s)},
         "share_by_status": {s: float(np.mean(status == s)) for s in STATUSES if np.any(status == s)},
         "time_share": {"mj_step": float(step.sum() / total), "precheck": float(pre.sum() / total),
-                       "hull": float(hull.sum() / total)},
+                       "hull": float(hull.sum() / total), "free_close_replay": float(replay.sum() / total)},
         "mean_steps": float(steps.mean()),
         "local_share_of_successes": float(local[success].mean()) if success.any() else 0.0,
         "disturbed_share_of_successes": float(disturbed[success].mean()) if success.any() else 0.0,
