@@ -43,9 +43,10 @@ STATUSES = ("success", "collision_initially", "object_missed", "object_slipped",
             "simulation_failure")
 STAGES = ("initial", "closed", "lifted")
 
-_FAILURE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
-                     mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_CONTACTFULL,
-                     mujoco.mjtWarning.mjWARN_CNSTRFULL)
+# MuJoCo warnings that mean the state is not physical; an index array into data.warning.number (cheap to check)
+_FAILURE_WARNING_IDS = np.array([int(w) for w in (
+    mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_CONTACTFULL, mujoco.mjtWarning.mjWARN_CNSTRFULL)])
 
 
 @dataclass(frozen=True)
@@ -307,7 +308,7 @@ class GraspSimulator:
             done += chunk
             if done >= min_steps and np.abs(data.qvel[idx.finger_dofs]).max(initial=0.0) < settings.rest_velocity:
                 break
-        unstable = any(data.warning[w].number for w in _FAILURE_WARNINGS)
+        unstable = data.warning.number[_FAILURE_WARNING_IDS].any()
         if unstable or not (np.all(np.isfinite(qpos)) and np.all(np.isfinite(qvel))):
             return None
         pos, rot = np.array(positions), np.array(rotations)
@@ -463,11 +464,12 @@ class GraspSimulator:
     def _check(self, start: np.ndarray) -> None:
         """Raise _Unstable on NaN state, a MuJoCo failure warning or an object flung far away."""
         data, idx = self.data, self.index
-        if any(data.warning[w].number for w in _FAILURE_WARNINGS):
+        if data.warning.number[_FAILURE_WARNING_IDS].any():
             raise _Unstable("MuJoCo reported an unstable state (bad qpos/qvel/qacc or full buffers)")
-        if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+        if not np.isfinite(data.qpos.sum() + data.qvel.sum()):  # one sum: NaN or inf anywhere propagates
             raise _Unstable("NaN in the state")
-        if np.linalg.norm(data.qpos[idx.object_qpos:idx.object_qpos + 3] - start) > self.settings.far_distance:
+        offset = data.qpos[idx.object_qpos:idx.object_qpos + 3] - start
+        if offset @ offset > self.settings.far_distance ** 2:
             raise _Unstable("object flung away")
 
     def _step(self, n: int, timing: dict[str, float]) -> None:
