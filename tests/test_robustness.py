@@ -172,6 +172,7 @@ def test_report_shows_success_under_perturbation(goblet_run):
 
     from quatgrasp.report.command import summary_table as terminal_table
     from quatgrasp.report.data import load_run
+    from quatgrasp.report.html import Picture, ReportPictures, build_html
     from quatgrasp.report.html import summary_table as html_table
 
     run = load_run(goblet_run)
@@ -182,6 +183,8 @@ def test_report_shows_success_under_perturbation(goblet_run):
     assert "robust" in text and all(f"{count}/4" in text for count in successes)
     page = html_table(run)
     assert "success under perturbation" in page and f"{successes[0]}/4 (" in page
+    blank = Picture(b"", "")
+    assert "re-simulated 4 times" in build_html(run, ReportPictures(blank, blank, blank))
 
 
 def test_resume_keeps_a_finished_rim_points_study_and_makes_the_missing_one(goblet_run, tmp_path):
