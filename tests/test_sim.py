@@ -171,6 +171,10 @@ def test_bad_inputs_name_the_field(sdh_box):
         SimSettings(timestep=-0.002)
     with pytest.raises(InputError, match="sim.rim_radius"):
         SimSettings(rim_radius=0.0)
+    with pytest.raises(InputError, match="sim.max_object_tilt"):
+        SimSettings(max_object_tilt=0.0)
+    with pytest.raises(InputError, match="sim.replay_free_close"):
+        SimSettings(replay_free_close="yes")
 
 
 BAND_ORDER = [("success", True, False), ("success", False, False), ("success", True, True),
