@@ -142,5 +142,5 @@ def grasp_bench(out: Path, orientations: int) -> None:
             else:
                 cells.append(str(value))
         table.add_row(*cells)
-    Console(width=max(Console().width, 150)).print(table)
+    Console(width=max(Console().width, 190)).print(table)
     typer.echo(str(out))
