@@ -21,6 +21,7 @@ def write_base_config(folder: Path, budget: int = 4, rim_count: int = 2) -> Path
         "rim_points": {"count": rim_count, "seed": 0},
         "gripper": {"model": "sdh", "preset": "par", "approach": 0.0},
         "optimizer": {"method": "random", "budget": budget, "seed": 0},
+        "robustness": {"trials": 3},
     }), encoding="utf-8")
     return path
 

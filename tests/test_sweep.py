@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import apply_overrides
-from quatgrasp.experiment.log import read_evaluations
+from quatgrasp.experiment.log import read_evaluations, read_robustness
 from quatgrasp.sweep.plots import group_axes, success_curve
 from quatgrasp.sweep.results import RunEntry, verdict, write_junit
 from quatgrasp.sweep.spec import format_override, load_sweep
@@ -229,7 +229,11 @@ def test_local_sweep_writes_run_folders_summary_junit_and_skips_finished_runs(tm
         assert complete and len(records) == 8                               # 2 rim points x budget 4
         logged = sorted((record["rim_index"], record["iteration"]) for record in records)
         assert logged == [(rim, iteration) for rim in (0, 1) for iteration in range(1, 5)]
-        assert json.loads((folder / "summary.json").read_text())["complete"] is True
+        run_summary = json.loads((folder / "summary.json").read_text())
+        assert run_summary["complete"] is True
+        # each rim point's best grasp was re-simulated under perturbation, logged and summarised
+        assert [len(study["samples"]) for study in read_robustness(folder / "evaluations.mcap")] == [3, 3]
+        assert all(point["robustness"]["trials"] == 3 for point in run_summary["rim_points"])
     document = json.loads((sweep_dir / "summary.json").read_text())
     assert len(document["rows"]) == 4 and {row["optimizer.method"] for row in document["rows"]} == {"random", "soo"}
     header = (sweep_dir / "summary.csv").read_text().splitlines()[0].split(",")

@@ -26,7 +26,7 @@ import yaml
 
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import PATH_KEYS, config_digest
-from quatgrasp.experiment.log import EvaluationLog, read_evaluations
+from quatgrasp.experiment.log import EvaluationLog, read_evaluations, read_robustness
 from quatgrasp.experiment.runner import CONFIG_FILE, LOG_FILE, RESUME_SUFFIX, prepare
 # The runner's rule for which logged records a resumed rim point replays (1, 2, ... up to the first gap).
 from quatgrasp.experiment.runner import _replay_of as replay_of
@@ -127,6 +127,7 @@ class RunState:
     rim_points: np.ndarray
     replay: dict[int, tuple[dict[str, Any], ...]]
     resuming: bool
+    studies: dict[int, dict[str, Any]] = field(default_factory=dict)  # salvaged robustness of finished points
     outcomes: dict[int, RimOutcome] = field(default_factory=dict)
     log: EvaluationLog | None = None
 
@@ -147,8 +148,12 @@ class RunState:
             for index in sorted(self.replay):
                 for record in self.replay[index]:
                     self.log.write(record)
+            for study in self.studies.values():
+                self.log.write_robustness(study)
         for record in outcome.records[len(self.replay[outcome.rim_index]):]:
             self.log.write(record)
+        if outcome.robustness is not None and outcome.robustness is not self.studies.get(outcome.rim_index):
+            self.log.write_robustness(outcome.robustness)
         self.outcomes[outcome.rim_index] = outcome
 
     @property
@@ -175,7 +180,10 @@ class RunState:
             records.extend(outcome.records if outcome is not None else replayed)
             earlier = sum(float(record.get("wall_time_s") or 0.0) for record in replayed)
             wall_times.append(earlier + (outcome.wall_time_s if outcome is not None else 0.0))
-        summary = summarize(self.resolved, records, self.rim_points.tolist(), complete, wall_times)
+        robustness = {index: outcome.robustness for index, outcome in self.outcomes.items()
+                      if outcome.robustness is not None}
+        summary = summarize(self.resolved, records, self.rim_points.tolist(), complete, wall_times,
+                            robustness=robustness)
         write_summary(self.folder, summary)
         return summary
 
@@ -249,7 +257,12 @@ def _prepare_runs(plans: Sequence[RunPlan], sweep_dir: Path) -> list[RunState]:
         budget = int(resolved["optimizer"]["budget"])
         rim_points = prepared[key]
         replay = {index: replay_of(salvaged, index, budget) for index in range(len(rim_points))}
-        states.append(RunState(plan, folder, resolved, rim_points, replay, resuming=log_path.is_file()))
+        # a study is made only after a finished search: keep it only where the whole budget was salvaged
+        logged_studies = read_robustness(log_path) if log_path.is_file() else []
+        studies = {int(study["rim_index"]): study for study in logged_studies
+                   if len(replay.get(int(study["rim_index"]), ())) == budget}
+        states.append(RunState(plan, folder, resolved, rim_points, replay, resuming=log_path.is_file(),
+                               studies=studies))
     return states
 
 
@@ -276,7 +289,8 @@ def run_sweep(spec: SweepSpec, sweep_dir: Path, executor: Executor,
         for index, point in enumerate(state.rim_points):
             replay = state.replay[index]
             if len(replay) == state.budget:
-                state.outcomes[index] = RimOutcome(index, tuple(map(float, point)), list(replay), 0.0)
+                state.outcomes[index] = RimOutcome(index, tuple(map(float, point)), list(replay), 0.0,
+                                                   state.studies.get(index))
                 continue
             rim_task = RimTask(state.resolved, index, tuple(float(value) for value in point), replay)
             tasks.append(SweepTask(rim_task, bundled_models))
