@@ -108,7 +108,7 @@ def test_options_are_pinned_with_the_method_defaults(config_file: Path) -> None:
 def test_yaml_problems_name_the_file(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"bad.yaml:\d+: invalid YAML"):
         load_config(write(tmp_path / "bad.yaml", "name: x\nobject: [unclosed\n"))
-    with pytest.raises(ConfigError, match=r"list.yaml: the config must be a mapping"):
+    with pytest.raises(ConfigError, match=r"list.yaml: the config file must be a mapping"):
         load_config(write(tmp_path / "list.yaml", "- a\n- b\n"))
     with pytest.raises(ConfigError, match=r"absent.yaml: config file not found"):
         load_config(tmp_path / "absent.yaml")

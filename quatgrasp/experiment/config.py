@@ -282,24 +282,28 @@ def _absolute_paths(raw: dict, base: Path) -> dict:
     return raw
 
 
-def _read_yaml(path: Path) -> dict:
-    """The top-level mapping of a YAML file, read with the safe loader."""
+def read_yaml_mapping(path: Path, what: str = "config file", shape: str = "a mapping of keys to values",
+                      empty_ok: bool = True) -> dict:
+    """The top-level mapping of a YAML file (safe loader), or one ConfigError line naming the file.
+
+    `what` names the kind of file in messages ("config file", "sweep file"); `shape` says what it must be.
+    """
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError as error:
-        raise ConfigError(f"{path}: config file not found") from error
+        raise ConfigError(f"{path}: {what} not found") from error
     except (OSError, UnicodeDecodeError) as error:
-        raise ConfigError(f"{path}: cannot read config ({error})") from error
+        raise ConfigError(f"{path}: cannot read {what} ({error})") from error
     try:
         raw = yaml.safe_load(text)
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
         raise ConfigError(f"{where}: invalid YAML ({getattr(error, 'problem', error)})") from error
-    if raw is None:
+    if raw is None and empty_ok:
         raw = {}
     if not isinstance(raw, dict):
-        raise ConfigError(f"{path}: the config must be a mapping of keys to values")
+        raise ConfigError(f"{path}: the {what} must be {shape}")
     return raw
 
 
@@ -315,6 +319,6 @@ def validate_config(raw: dict, source: str = "config") -> Config:
 def load_config(path: Path, overrides: list[str] = ()) -> Config:
     """Read, override and validate a config file; raises ConfigError with one line per problem."""
     path = Path(path)
-    raw = _absolute_paths(_read_yaml(path), path.resolve().parent)
+    raw = _absolute_paths(read_yaml_mapping(path), path.resolve().parent)
     raw = _absolute_paths(apply_overrides(raw, list(overrides)), Path.cwd())
     return validate_config(raw, source=str(path))

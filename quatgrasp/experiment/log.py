@@ -224,16 +224,7 @@ def read_evaluations(path: Path) -> tuple[list[dict[str, Any]], bool]:
     if magic != MCAP_MAGIC:
         raise InputError(f"{path}: not an MCAP file")
     finished, complete = _finished_and_complete(path)
-    records: list[dict[str, Any]] = []
-    with open(path, "rb") as stream:
-        messages = NonSeekingReader(stream).iter_messages(topics=[EVALUATION_TOPIC], log_time_order=False)
-        try:
-            for _schema, _channel, message in messages:
-                records.append(json.loads(message.data))
-        except Exception:  # noqa: BLE001 - a torn tail after kill -9 raises whatever the parser hits
-            if finished:
-                raise
-    return records, complete
+    return _messages(path, EVALUATION_TOPIC, finished), complete
 
 
 def read_robustness(path: Path) -> list[dict[str, Any]]:
@@ -243,9 +234,15 @@ def read_robustness(path: Path) -> list[dict[str, Any]]:
     if not path.is_file():
         return []
     finished, _complete = _finished_and_complete(path)
+    return _messages(path, ROBUSTNESS_TOPIC, finished)
+
+
+def _messages(path: Path, topic: str, finished: bool) -> list[dict[str, Any]]:
+    """The JSON messages of `topic` in file order. An unfinished file (a killed run) yields its complete
+    chunks and drops the torn tail; in a finished file any parse error is real and raised."""
     records: list[dict[str, Any]] = []
     with open(path, "rb") as stream:
-        messages = NonSeekingReader(stream).iter_messages(topics=[ROBUSTNESS_TOPIC], log_time_order=False)
+        messages = NonSeekingReader(stream).iter_messages(topics=[topic], log_time_order=False)
         try:
             for _schema, _channel, message in messages:
                 records.append(json.loads(message.data))

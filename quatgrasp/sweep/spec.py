@@ -29,7 +29,7 @@ import yaml
 
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import (BUNDLED_GRIPPERS, PATH_KEYS, Config, ConfigError, apply_overrides,
-                                         load_config)
+                                         load_config, read_yaml_mapping)
 
 SWEEP_KEYS = ("name", "base", "matrix", "set")
 #: The implicit matrix axis of a sweep with several base configs; its values are the configs' file stems.
@@ -104,25 +104,6 @@ def run_name(matrix_values: dict[str, Any], digest: str) -> str:
     """The run's folder name: matrix key leaves and values, then the digest (`method-soo_seed-0_1a2b3c4d`)."""
     labels = [f"{key.rpartition('.')[2]}-{value_label(value)}" for key, value in matrix_values.items()]
     return "_".join(labels + [digest[:8]])
-
-
-def _read_sweep_file(path: Path) -> dict[str, Any]:
-    """The top-level mapping of a sweep file (safe YAML), or InputError naming the file and line."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError as error:
-        raise InputError(f"{path}: sweep file not found") from error
-    except (OSError, UnicodeDecodeError) as error:
-        raise InputError(f"{path}: cannot read sweep file ({error})") from error
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
-        raise InputError(f"{where}: invalid YAML ({getattr(error, 'problem', error)})") from error
-    if not isinstance(raw, dict):
-        raise InputError(f"{path}: a sweep file must be a mapping with 'base' and 'matrix'")
-    return raw
 
 
 def _absolute_path_value(key: str, value: Any, folder: Path) -> Any:
@@ -224,7 +205,7 @@ def load_sweep(path: Path, overrides: list[str] = ()) -> SweepSpec:
     Every run's config is validated now, so a typo in a matrix key fails before anything runs.
     """
     path = Path(path).resolve()
-    raw = _read_sweep_file(path)
+    raw = read_yaml_mapping(path, "sweep file", "a mapping with 'base' and 'matrix'", empty_ok=False)
     problems = [f"{path}: unknown key '{key}'; a sweep file has {', '.join(SWEEP_KEYS)}"
                 for key in raw if key not in SWEEP_KEYS]
     name = raw.get("name", path.stem)
