@@ -53,6 +53,6 @@ def best_grasps_figure(sweep_dir: Path, out: Path, method: str = "bamsoo", seed:
     figure.tight_layout()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out, dpi=100)
+    figure.savefig(out, dpi=75)  # small enough to commit
     plt.close(figure)
     return out

@@ -184,33 +184,47 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def best_so_far_figure(searches: Sequence[RimSearch]) -> plt.Figure:
-    """Median best-so-far objective vs evaluations per method, one panel per object (complete searches)."""
+def best_so_far_figure(searches: Sequence[RimSearch],
+                       best_known: dict[tuple[str, int], dict[str, Any]] | None = None) -> plt.Figure:
+    """Median best-so-far objective vs evaluations per method, one panel per object (complete searches).
+
+    With `best_known`, a last panel shows the median gap to the best known objective over every object
+    (log scale; a search that beat the yardstick counts as a gap of 1e-3, the floor of the axis).
+    """
     budget = min(search.budget for search in searches)
     objects = sorted({search.object for search in searches})
     methods = sorted({search.method for search in searches})
-    columns = min(3, len(objects))
-    rows = math.ceil(len(objects) / columns)
-    figure, axes = plt.subplots(rows, columns, figsize=(3.6 * columns, 2.8 * rows), squeeze=False,
-                                sharex=True)
+    panels = len(objects) + (best_known is not None)
+    columns = min(3, panels)
+    rows = math.ceil(panels / columns)
+    figure, axes = plt.subplots(rows, columns, figsize=(3.6 * columns, 2.8 * rows), squeeze=False)
     evaluations = np.arange(1, budget + 1)
     for axis, object_name in zip(axes.flat, objects):
         for method in methods:
-            curves = [search.best_so_far for search in searches
+            curves = [search.best_so_far[:budget] for search in searches
                       if search.object == object_name and search.method == method and search.complete]
             if curves:
-                axis.plot(evaluations, np.median([curve[:budget] for curve in curves], axis=0),
-                          label=f"{method} ({len(curves)})", linewidth=1.2)
+                axis.plot(evaluations, np.median(curves, axis=0), label=f"{method} ({len(curves)})", linewidth=1.2)
         axis.axhline(RIM_GRASP_OBJECTIVE, color="grey", linewidth=0.6, linestyle=":")
         axis.set_title(object_name, fontsize=9)
-        axis.set_xscale("log")
-        axis.tick_params(labelsize=7)
-    for axis in axes.flat[len(objects):]:
-        axis.set_visible(False)
-    for axis in axes[-1]:
-        axis.set_xlabel("evaluations", fontsize=8)
-    for axis in axes[:, 0]:
         axis.set_ylabel("median best objective", fontsize=8)
+    if best_known is not None:
+        axis = axes.flat[len(objects)]
+        for method in methods:
+            gaps = [np.maximum(_known_entry(search, best_known)["best_objective"] - search.best_so_far[:budget], 1e-3)
+                    for search in searches if search.method == method and search.complete
+                    and _known_entry(search, best_known) is not None]
+            if gaps:
+                axis.plot(evaluations, np.median(gaps, axis=0), label=method, linewidth=1.2)
+        axis.set_yscale("log")
+        axis.set_title("all objects: gap to best known", fontsize=9)
+        axis.set_ylabel("median objective gap", fontsize=8)
+    for axis in axes.flat[:panels]:
+        axis.set_xscale("log")
+        axis.set_xlabel("evaluations", fontsize=8)
+        axis.tick_params(labelsize=7)
+    for axis in axes.flat[panels:]:
+        axis.set_visible(False)
     axes.flat[0].legend(fontsize=6, loc="lower right")
     figure.tight_layout()
     return figure
@@ -240,7 +254,7 @@ def write_study(sweep_dir: Path, best_known_path: Path, out_dir: Path) -> list[P
     paths[0].write_text(markdown, encoding="utf-8")
     paths[1].write_text(json.dumps({"overall": overall, "per_object": per_object}, indent=1) + "\n",
                         encoding="utf-8")
-    figure = best_so_far_figure(searches)
+    figure = best_so_far_figure(searches, best_known)
     figure.savefig(paths[2], dpi=80)
     plt.close(figure)
     return paths
