@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 from rich import box
@@ -13,20 +13,12 @@ from rich.console import Console
 from rich.table import Table
 
 from quatgrasp.report.data import RunData, load_run, robustness_cell
+from quatgrasp.report.html import format_cell
 from quatgrasp.report.grasps import RENDERERS, check_renderer
 from quatgrasp.report.writer import write_run_report
 
 STATUS_STYLES = {"success": "green", "object_slipped": "yellow", "object_dropped": "dark_orange",
                  "collision_initially": "bright_black", "simulation_failure": "red"}
-
-
-def _cell(value: Any, digits: int = 4) -> str:
-    """A terminal table cell: floats rounded, None as a dash."""
-    if value is None:
-        return "-"
-    if isinstance(value, float):
-        return f"{value:.{digits}g}"
-    return str(value)
 
 
 def summary_table(run: RunData) -> Table:
@@ -48,11 +40,11 @@ def summary_table(run: RunData) -> Table:
             str(row["rim_index"]),
             " ".join(f"{c:.3f}" for c in point) if point else "-",
             f"[{STATUS_STYLES.get(status, 'default')}]{status}[/]",
-            _cell(row.get("best_epsilon")),
-            _cell(robustness_cell(row)),
-            _cell(row.get("first_success")),
-            _cell(row.get("evaluations")),
-            _cell(row.get("wall_time_s"), 3),
+            format_cell(row.get("best_epsilon")),
+            format_cell(robustness_cell(row)),
+            format_cell(row.get("first_success")),
+            format_cell(row.get("evaluations")),
+            format_cell(row.get("wall_time_s"), 3),
         )
     return table
 

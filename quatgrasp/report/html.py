@@ -47,8 +47,8 @@ class ReportPictures:
     grasp_note: str = ""
 
 
-def _format(value: object, digits: int = 4) -> str:
-    """A table cell: numbers rounded, None as a dash."""
+def format_cell(value: object, digits: int = 4) -> str:
+    """A table cell (HTML or terminal): floats rounded to `digits` significant digits, None as a dash."""
     if value is None:
         return "-"
     if isinstance(value, float):
@@ -94,13 +94,13 @@ def summary_table(run: RunData) -> str:
             str(row["rim_index"]),
             html.escape(", ".join(f"{c:.4f}" for c in point)) if point else "-",
             status_badge(row.get("status")),
-            _format(row.get("best_objective")),
-            _format(row.get("best_epsilon")),
+            format_cell(row.get("best_objective")),
+            format_cell(row.get("best_epsilon")),
             f"{robust} ({rate:.0%})" if robust is not None and rate is not None else "-",
-            _format(study.get("epsilon_median")),
-            _format(row.get("first_success")),
-            _format(row.get("evaluations")),
-            _format(row.get("wall_time_s"), 3),
+            format_cell(study.get("epsilon_median")),
+            format_cell(row.get("first_success")),
+            format_cell(row.get("evaluations")),
+            format_cell(row.get("wall_time_s"), 3),
         ])
     header = ["rim", "point (m)", "best status", "best objective", "best epsilon", "success under perturbation",
               "perturbed epsilon (median)", "first success", "evaluations", "wall time (s)"]

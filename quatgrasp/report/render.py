@@ -114,17 +114,29 @@ def _add_contact_markers(scene: mujoco.MjvScene, contacts: Sequence[dict[str, An
         scene.ngeom += 1
 
 
+# Why this process cannot open a GL context, once it has failed to. MuJoCo raises on the first failed
+# attempt but aborts the whole process on a second one, so a failure is remembered and not retried.
+_gl_failure: str | None = None
+
+
 class MujocoRenderer:
     """Offscreen MuJoCo rendering of grasp scenes; creating one fails where no GL context can be made."""
 
     def __init__(self, model: mujoco.MjModel, width: int = 640, height: int = 480) -> None:
         """Open a GL context for `model` (the offscreen buffer is enlarged to the image size if needed)."""
+        global _gl_failure
+        if _gl_failure is not None:
+            raise RuntimeError(_gl_failure)
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, height)
         # a brighter headlight than MuJoCo's default, so the far side of an object is not lost in shadow
         model.vis.headlight.ambient[:] = np.maximum(model.vis.headlight.ambient, 0.35)
         model.vis.headlight.diffuse[:] = np.maximum(model.vis.headlight.diffuse, 0.55)
-        self._renderer = mujoco.Renderer(model, height, width)
+        try:
+            self._renderer = mujoco.Renderer(model, height, width)
+        except Exception as error:
+            _gl_failure = str(error)
+            raise
         self.model = model
 
     def close(self) -> None:
