@@ -28,6 +28,7 @@ import numpy as np
 
 from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import quat_multiply
+from quatgrasp.sim.grasp import checked_pose
 
 # Scene group of the hand's collision geoms (quatgrasp.sim.scene; the object is group 1).
 HAND_COLLISION_GROUP = 3
@@ -149,13 +150,7 @@ def perturbation_trials(sim, rim_point, q, trials: int = 50, position_noise: flo
     `sim` is a GraspSimulator; its model's friction is restored exactly after each trial.
     """
     _check(trials, position_noise, angle_noise_deg, friction_scale)
-    rim = np.asarray(rim_point, dtype=float)
-    quat = np.asarray(q, dtype=float)
-    if rim.shape != (3,) or not np.all(np.isfinite(rim)):
-        raise InputError(f"rim_point: expected 3 finite numbers, got {rim_point!r}")
-    if quat.shape != (4,) or not np.all(np.isfinite(quat)) or np.linalg.norm(quat) < 1e-12:
-        raise InputError(f"q: expected 4 finite numbers (w, x, y, z), not all zero, got {q!r}")
-    quat = quat / np.linalg.norm(quat)
+    rim, quat = checked_pose(rim_point, q)
     rng = np.random.default_rng(seed)
     offsets = uniform_ball(rng, trials, float(position_noise))
     rotations = uniform_ball(rng, trials, float(np.deg2rad(angle_noise_deg)))

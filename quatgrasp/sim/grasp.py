@@ -31,6 +31,7 @@ from dataclasses import asdict, dataclass, field, fields
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from quatgrasp.errors import InputError
 from quatgrasp.quality import epsilon as gws_epsilon
@@ -218,6 +219,17 @@ class _Unstable(Exception):
     """The simulation went unstable (NaN, MuJoCo warning, object flung away)."""
 
 
+def checked_pose(rim_point: ArrayLike, q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """(rim point (3,), unit quaternion (4,) w-first) of a grasp, or InputError naming the bad argument."""
+    rim = np.asarray(rim_point, dtype=float)
+    quat = np.asarray(q, dtype=float)
+    if rim.shape != (3,) or not np.all(np.isfinite(rim)):
+        raise InputError(f"rim_point: expected 3 finite numbers, got {rim_point!r}")
+    if quat.shape != (4,) or not np.all(np.isfinite(quat)) or np.linalg.norm(quat) < 1e-12:
+        raise InputError(f"q: expected 4 finite numbers (w, x, y, z), not all zero, got {q!r}")
+    return rim, quat / np.linalg.norm(quat)
+
+
 class GraspSimulator:
     """A compiled (object, gripper) scene that evaluates many grasp orientations without recompiling.
 
@@ -395,13 +407,7 @@ class GraspSimulator:
     # -------------------------------------------------------------- episode
     def _pose(self, rim_point, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Validated rim point and unit q, and the flange position in the object frame."""
-        rim = np.asarray(rim_point, dtype=float)
-        quat = np.asarray(q, dtype=float)
-        if rim.shape != (3,) or not np.all(np.isfinite(rim)):
-            raise InputError(f"rim_point: expected 3 finite numbers, got {rim_point!r}")
-        if quat.shape != (4,) or not np.all(np.isfinite(quat)) or np.linalg.norm(quat) < 1e-12:
-            raise InputError(f"q: expected 4 finite numbers (w, x, y, z), not all zero, got {q!r}")
-        quat = quat / np.linalg.norm(quat)
+        rim, quat = checked_pose(rim_point, q)
         flange = rim - _quat_to_mat(quat) @ self.gripper.tcp_local
         return rim, quat, flange
 
