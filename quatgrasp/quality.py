@@ -39,7 +39,6 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import nnls
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, QhullError
 
 from quatgrasp.errors import InputError
@@ -277,6 +276,21 @@ def torque_scale_for(mesh_vertices: ArrayLike, center: ArrayLike) -> float:
     return 1.0 / r_max
 
 
+def _first_connected(linked: np.ndarray) -> np.ndarray:
+    """For a symmetric (n, n) link matrix: the lowest index in each node's connected component.
+
+    Reachability by repeated squaring (about log2 n boolean matrix products): for the few dozen contacts of
+    a grasp far cheaper than building a sparse graph for scipy's connected_components.
+    """
+    reach = linked.astype(float)
+    np.fill_diagonal(reach, 1.0)  # every node reaches itself, whatever roundoff did to its own link
+    while True:
+        grown = (reach @ reach > 0).astype(float)
+        if np.array_equal(grown, reach):
+            return np.argmax(reach, axis=1)
+        reach = grown
+
+
 def merge_contacts(
     points: ArrayLike,
     normals: ArrayLike,
@@ -298,13 +312,9 @@ def merge_contacts(
         return points.copy(), normals.copy(), mu.copy()
     close = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2) <= tol
     aligned = normals @ normals.T >= np.cos(max_normal_angle)
-    _, labels = connected_components(close & aligned, directed=False)
-    # Renumber groups by first appearance so the output order follows the input order.
-    _, first, group = np.unique(labels, return_index=True, return_inverse=True)
-    order = np.argsort(first)
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    group = rank[group]
+    # Each contact's group is numbered by the first contact it is connected to, so the groups come out in
+    # order of their first contact.
+    _, group = np.unique(_first_connected(close & aligned), return_inverse=True)
     counts = np.bincount(group)
     merged_points = np.zeros((len(counts), 3))
     merged_normals = np.zeros((len(counts), 3))

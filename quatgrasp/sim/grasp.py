@@ -26,8 +26,9 @@ closing (negative = distance to force closure), so every band has a slope.
 from __future__ import annotations
 
 import copy
+import math
 import time
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 
 import mujoco
 import numpy as np
@@ -154,7 +155,7 @@ class GraspResult:
             if isinstance(value, np.ndarray):
                 return [plain(v) for v in value.tolist()]
             if isinstance(value, (float, np.floating)):
-                return float(value) if np.isfinite(value) else None
+                return float(value) if math.isfinite(value) else None
             if isinstance(value, (np.integer,)):
                 return int(value)
             if isinstance(value, dict):
@@ -164,7 +165,7 @@ class GraspResult:
             return value
 
         out = {f.name: plain(getattr(self, f.name)) for f in fields(self) if f.name != "contacts"}
-        out["contacts"] = [plain(asdict(c)) for c in self.contacts]
+        out["contacts"] = [{f.name: plain(getattr(c, f.name)) for f in fields(c)} for c in self.contacts]
         return out
 
 
@@ -251,6 +252,9 @@ class GraspSimulator:
         self._actuated_qpos = self.model.jnt_qposadr[self.model.actuator_trnid[idx.actuator_ids, 0]]
         self._center = np.asarray(obj.center_of_mass, dtype=float)
         self._torque_scale = 1.0 / float(obj.r_max)
+        # (ngeom, ngeom) lookup tables: is a contact between these two geoms hand-object / hand-obstacle?
+        self._hand_object_pairs = self._pair_table(idx.is_object_geom)
+        self._hand_obstacle_pairs = self._pair_table(idx.is_object_geom | idx.is_table_geom)
         self._object_rest = self._settle_object()
         self._free_close = self._record_free_close()
 
@@ -338,7 +342,7 @@ class GraspSimulator:
         data.qpos[idx.finger_qpos] = qpos
         mujoco.mj_kinematics(model, data)
         mujoco.mj_collision(model, data)
-        return self._hand_contacts(idx.is_object_geom | idx.is_table_geom).size > 0
+        return self._hand_contacts(self._hand_obstacle_pairs).size > 0
 
     def _last_clear_step(self) -> int | None:
         """The last free-closing step up to which the placed hand provably touched nothing, None if it never
@@ -423,21 +427,24 @@ class GraspSimulator:
         data.mocap_pos[idx.target_mocap] = pos
         data.mocap_quat[idx.target_mocap] = quat
 
-    def _hand_contacts(self, other: np.ndarray) -> np.ndarray:
-        """Indices of active contacts between a hand collision geom and a geom flagged in `other`."""
-        contact = self.data.contact
+    def _pair_table(self, other: np.ndarray) -> np.ndarray:
+        """(ngeom, ngeom) bool: True where one geom is a hand collision geom and the other is flagged in `other`."""
+        hand = self.index.is_hand_geom
+        return (hand[:, None] & other[None, :]) | (other[:, None] & hand[None, :])
+
+    def _hand_contacts(self, pairs: np.ndarray) -> np.ndarray:
+        """Indices (ascending) of active contacts whose geom pair is True in `pairs` (see `_pair_table`)."""
         if self.data.ncon == 0:
             return np.zeros(0, dtype=int)
-        g1, g2 = contact.geom1, contact.geom2
-        hand = self.index.is_hand_geom
-        pair = (hand[g1] & other[g2]) | (hand[g2] & other[g1])
-        return np.flatnonzero(pair & (contact.exclude == 0))
+        contact = self.data.contact
+        geom = contact.geom
+        return np.nonzero(pairs[geom[:, 0], geom[:, 1]] & (contact.exclude == 0))[0]
 
     def _penetration(self) -> float:
         """Deepest penetration of the hand into the object or the table at the current pose (0 if none)."""
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_collision(self.model, self.data)
-        hits = self._hand_contacts(self.index.is_object_geom | self.index.is_table_geom)
+        hits = self._hand_contacts(self._hand_obstacle_pairs)
         if hits.size == 0:
             return 0.0
         return float(max(0.0, -self.data.contact.dist[hits].min()))
@@ -455,7 +462,7 @@ class GraspSimulator:
     def _object_contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Hand-object contacts in the object frame: points, normals into the object, mu."""
         data, idx = self.data, self.index
-        hits = self._hand_contacts(idx.is_object_geom)
+        hits = self._hand_contacts(self._hand_object_pairs)
         if hits.size == 0:
             return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
         contact = data.contact
@@ -472,7 +479,7 @@ class GraspSimulator:
         data, idx = self.data, self.index
         if data.warning.number[_FAILURE_WARNING_IDS].any():
             raise _Unstable("MuJoCo reported an unstable state (bad qpos/qvel/qacc or full buffers)")
-        if not np.isfinite(data.qpos.sum() + data.qvel.sum()):  # one sum: NaN or inf anywhere propagates
+        if not math.isfinite(data.qpos.sum() + data.qvel.sum()):  # one sum: NaN or inf anywhere propagates
             raise _Unstable("NaN in the state")
         offset = data.qpos[idx.object_qpos:idx.object_qpos + 3] - start
         if offset @ offset > self.settings.far_distance ** 2:
@@ -597,7 +604,7 @@ class GraspSimulator:
                 finger_speed = np.abs(data.qvel[idx.finger_dofs]).max(initial=0.0)
                 object_speed = np.linalg.norm(data.qvel[idx.object_dof:idx.object_dof + 3])
                 # an object knocked away (no hand contact) need not come to rest before the miss is clear
-                settled = object_speed < settings.object_rest_speed or self._hand_contacts(idx.is_object_geom).size == 0
+                settled = object_speed < settings.object_rest_speed or self._hand_contacts(self._hand_object_pairs).size == 0
                 if finger_speed < settings.rest_velocity and settled:
                     break
         state["close_steps"] = done
@@ -631,7 +638,7 @@ class GraspSimulator:
             data.mocap_pos[idx.target_mocap] = lift_start + (0.0, 0.0, settings.lift_height * s * s * (3 - 2 * s))
             self._step(lift_chunk, timing)
             self._check(start)
-            if self._hand_contacts(idx.is_object_geom).size == 0:
+            if self._hand_contacts(self._hand_object_pairs).size == 0:
                 snapshot("lifted")
                 return "object_dropped"
         hold_steps = int(np.ceil(settings.hold_time / model.opt.timestep))
@@ -640,7 +647,7 @@ class GraspSimulator:
             self._check(start)
         snapshot("lifted")
         mujoco.mj_forward(model, data)  # contacts of the final state
-        if self._hand_contacts(idx.is_object_geom).size == 0:
+        if self._hand_contacts(self._hand_object_pairs).size == 0:
             return "object_dropped"
         state["slip"] = float(np.linalg.norm(self._object_in_hand() - relative_before))
         if state["slip"] > settings.slip_threshold:
