@@ -80,18 +80,29 @@ def _as_contacts(
     return points, normals / lengths[:, None], mu
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product over the last axis (broadcast), the same arithmetic as np.cross without its set-up cost."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
+
+
 def _tangent_bases(offsets: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Orthonormal tangents (t1, t2) per contact, t1 along the in-plane part of ``offsets`` when it exists."""
     in_plane = offsets - np.sum(offsets * normals, axis=1, keepdims=True) * normals
     # Fallback for p - c parallel to n: the world axis least aligned with the normal.
     axes = np.eye(3)[np.argmin(np.abs(normals), axis=1)]
-    fallback = np.cross(normals, axes)
+    fallback = _cross(normals, axes)
     length = np.linalg.norm(in_plane, axis=1)
     scale = np.maximum(np.linalg.norm(offsets, axis=1), 1.0)
     use_fallback = length <= _PARALLEL_TOLERANCE * scale
     t1 = np.where(use_fallback[:, None], fallback, in_plane)
     t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
-    return t1, np.cross(normals, t1)
+    return t1, _cross(normals, t1)
 
 
 def grasp_wrenches(
@@ -121,7 +132,7 @@ def grasp_wrenches(
     angles = 2.0 * np.pi * np.arange(edges) / edges
     tangential = np.cos(angles)[None, :, None] * t1[:, None, :] + np.sin(angles)[None, :, None] * t2[:, None, :]
     forces = normals[:, None, :] + mu[:, None, None] * tangential  # (n, edges, 3)
-    torques = torque_scale * np.cross(offsets[:, None, :], forces)
+    torques = torque_scale * _cross(offsets[:, None, :], forces)
     return np.concatenate([forces, torques], axis=2).reshape(-1, 6)
 
 
