@@ -10,6 +10,7 @@ search; the parent logs it on /quatgrasp/robustness, and a resume reuses the log
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 import os
 import queue
@@ -110,6 +111,9 @@ def default_jobs() -> int:
 
 
 _worker_queue: Any = None
+# The worker's simulator and the config it was built for: a pool worker runs several rim points of one run,
+# and rebuilding (mesh, convex parts, scene, free-close recording: ~0.25 s) for each would be wasted.
+_worker_simulator: tuple[str, Any] | None = None
 
 
 def _start_worker(records: Any) -> None:
@@ -140,9 +144,22 @@ def _sigint_ignored() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
+def _simulator_for(config: dict[str, Any]) -> Any:
+    """This worker's simulator for `config`, built on its first rim task and reused by the next ones.
+
+    Reuse changes no result: every episode starts from `mj_resetData` and the robustness study restores
+    the frictions it perturbs (the records of the bundled example are identical either way).
+    """
+    global _worker_simulator
+    key = json.dumps(config, sort_keys=True, default=str)
+    if _worker_simulator is None or _worker_simulator[0] != key:
+        _worker_simulator = (key, build_simulator(config))
+    return _worker_simulator[1]
+
+
 def _run_in_worker(task: RimTask) -> RimOutcome:
     """Run one rim task in a worker process, sending each new record to the parent as it is made."""
-    return run_rim_task(task, emit=_worker_queue.put)
+    return run_rim_task(task, emit=_worker_queue.put, simulator=_simulator_for(task.config))
 
 
 def _execute(tasks: Sequence[RimTask], log: EvaluationLog, jobs: int, progress: RunProgress | None,
@@ -162,8 +179,9 @@ def _execute(tasks: Sequence[RimTask], log: EvaluationLog, jobs: int, progress: 
 
     outcomes: dict[int, RimOutcome] = {}
     if jobs <= 1 or len(tasks) <= 1:
+        simulator = build_simulator(tasks[0].config) if tasks else None  # the tasks of a run share one config
         for task in tasks:
-            finish(task, run_rim_task(task, emit=accept))
+            finish(task, run_rim_task(task, emit=accept, simulator=simulator))
         return outcomes
 
     context = multiprocessing.get_context("spawn")
