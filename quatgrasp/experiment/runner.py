@@ -31,14 +31,11 @@ import yaml
 
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import Config, load_config
-from quatgrasp.experiment.log import EvaluationLog, read_evaluations, read_robustness
-from quatgrasp.experiment.summary import summarize, write_summary
-from quatgrasp.experiment.tasks import (RimOutcome, RimTask, build_object, build_simulator, rim_points_of,
-                                        run_rim_task)
+from quatgrasp.experiment.log import read_evaluations, read_robustness
+from quatgrasp.experiment.run_state import LOG_FILE, RESUME_SUFFIX, RunSession
+from quatgrasp.experiment.tasks import RimOutcome, RimTask, build_object, build_simulator, rim_points_of, run_rim_task
 
 CONFIG_FILE = "config.yaml"
-LOG_FILE = "evaluations.mcap"
-RESUME_SUFFIX = ".resuming"
 # How long the parent waits on the record queue before checking on its workers (seconds).
 POLL_INTERVAL_S = 0.05
 # prctl option: the signal a Linux process receives when its parent dies (<linux/prctl.h>).
@@ -162,27 +159,19 @@ def _run_in_worker(task: RimTask) -> RimOutcome:
     return run_rim_task(task, emit=_worker_queue.put, simulator=_simulator_for(task.config))
 
 
-def _execute(tasks: Sequence[RimTask], log: EvaluationLog, jobs: int, progress: RunProgress | None,
-             written: list[dict[str, Any]]) -> dict[int, RimOutcome]:
-    """Run the tasks (in-process for one job, else a process pool); every new record goes to the log."""
+def _execute(tasks: Sequence[RimTask], session: RunSession, jobs: int, progress: RunProgress | None) -> None:
+    """Run the tasks (in-process for one job, else a process pool); every new record goes to the session's log."""
 
     def accept(record: dict[str, Any]) -> None:
-        log.write(record)
-        written.append(record)
+        session.log_record(record)
         if progress is not None:
             progress.update(record)
 
-    def finish(task: RimTask, outcome: RimOutcome) -> None:
-        if outcome.robustness is not None and outcome.robustness != task.robustness:
-            log.write_robustness(outcome.robustness)
-        outcomes[task.rim_index] = outcome
-
-    outcomes: dict[int, RimOutcome] = {}
     if jobs <= 1 or len(tasks) <= 1:
         simulator = build_simulator(tasks[0].config) if tasks else None  # the tasks of a run share one config
         for task in tasks:
-            finish(task, run_rim_task(task, emit=accept, simulator=simulator))
-        return outcomes
+            session.finish_rim(run_rim_task(task, emit=accept, simulator=simulator))
+        return
 
     context = multiprocessing.get_context("spawn")
     records = context.Queue()
@@ -194,9 +183,9 @@ def _execute(tasks: Sequence[RimTask], log: EvaluationLog, jobs: int, progress: 
 
         def all_received() -> bool:
             return all(received[index] >= len(outcome.records) - len(running[index][0].replay)
-                       for index, outcome in outcomes.items())
+                       for index, outcome in session.outcomes.items())
 
-        while len(outcomes) < len(running) or not all_received():
+        while len(session.outcomes) < len(running) or not all_received():
             try:
                 record = records.get(timeout=POLL_INTERVAL_S)
             except queue.Empty:
@@ -205,74 +194,31 @@ def _execute(tasks: Sequence[RimTask], log: EvaluationLog, jobs: int, progress: 
                 accept(record)
                 received[record["rim_index"]] += 1
             for index, (task, result) in running.items():
-                if index not in outcomes and result.ready():
-                    finish(task, result.get())
-    return outcomes
+                if index not in session.outcomes and result.ready():
+                    session.finish_rim(result.get())
 
 
-def _replay_of(records: Sequence[dict[str, Any]], rim_index: int, budget: int) -> tuple[dict[str, Any], ...]:
-    """The logged records of one rim point usable for replay: iterations 1, 2, ... without a gap."""
-    by_iteration = {record["iteration"]: record for record in records if record["rim_index"] == rim_index}
-    replay = []
-    while len(replay) < budget and len(replay) + 1 in by_iteration:
-        replay.append(by_iteration[len(replay) + 1])
-    return tuple(replay)
+def _run(run_dir: Path, prepared: Prepared, salvaged: Sequence[dict[str, Any]], jobs: int | None,
+         progress: RunProgress | None, salvaged_robustness: Sequence[dict[str, Any]] = (),
+         resuming: bool = False) -> None:
+    """Search every rim point, writing salvaged then new records to the log and then summary.json.
 
-
-def _run(run_dir: Path, prepared: Prepared, log_path: Path, salvaged: Sequence[dict[str, Any]], jobs: int | None,
-         progress: RunProgress | None, salvaged_robustness: Sequence[dict[str, Any]] = ()) -> None:
-    """Search every rim point, writing salvaged then new records to `log_path` and then summary.json.
-
-    A salvaged robustness study is kept (rewritten to the new log, reused by its task) only for a rim
-    point whose whole budget was salvaged: a study is made only after a finished search.
+    The bookkeeping (what is replayed, which salvaged studies are kept, the `.resuming` copy when
+    `resuming`, completeness, wall times) is `RunSession`'s, shared with the sweep engine.
     """
     started = time.perf_counter()
-    resolved, budget = prepared.resolved, prepared.resolved["optimizer"]["budget"]
-    studies = {int(record["rim_index"]): record for record in salvaged_robustness}
-    tasks = []
-    for index, point in enumerate(prepared.rim_points):
-        replay = _replay_of(salvaged, index, budget)
-        study = studies.get(index) if len(replay) == budget else None
-        tasks.append(RimTask(resolved, index, tuple(float(value) for value in point), replay, study))
-    kept = [record for task in tasks for record in task.replay]
-    written: list[dict[str, Any]] = []
-    outcomes: dict[int, RimOutcome] = {}
-    complete = False
+    session = RunSession(run_dir, prepared.resolved, prepared.rim_points, salvaged, salvaged_robustness, resuming)
+    tasks = session.tasks()
     if progress is not None:
-        progress.start({task.rim_index: budget for task in tasks}, {task.rim_index: len(task.replay) for task in tasks})
+        progress.start({task.rim_index: session.budget for task in tasks},
+                       {task.rim_index: len(task.replay) for task in tasks})
     try:
-        with EvaluationLog(log_path, resolved) as log:
-            for record in kept:
-                log.write(record)
-            for task in tasks:
-                if task.robustness is not None:
-                    log.write_robustness(task.robustness)
-            outcomes = _execute(tasks, log, jobs or default_jobs(), progress, written)
-            complete = all(len(outcome.records) == budget for outcome in outcomes.values())
-            if complete:
-                log.mark_complete()
+        session.open()
+        _execute(tasks, session, jobs or default_jobs(), progress)
     finally:
         if progress is not None:
             progress.close()
-        records = kept + written
-        wall_times = [_wall_time(task, outcomes.get(task.rim_index), written) for task in tasks]
-        robustness = {}
-        for task in tasks:
-            outcome = outcomes.get(task.rim_index)
-            study = outcome.robustness if outcome is not None else task.robustness
-            if study is not None:
-                robustness[task.rim_index] = study
-        write_summary(run_dir, summarize(resolved, records, prepared.rim_points.tolist(), complete, wall_times,
-                                         time.perf_counter() - started, robustness))
-
-
-def _wall_time(task: RimTask, outcome: RimOutcome | None, written: Sequence[dict[str, Any]]) -> float:
-    """A rim point's wall time: its replayed evaluations' times plus this session's task time."""
-    earlier = sum(float(record.get("wall_time_s") or 0.0) for record in task.replay)
-    if outcome is not None:
-        return earlier + outcome.wall_time_s
-    return earlier + sum(float(record.get("wall_time_s") or 0.0) for record in written
-                         if record["rim_index"] == task.rim_index)
+        session.finish(time.perf_counter() - started)
 
 
 def run_experiment(config: Config, out_dir: Path, jobs: int | None = None,
@@ -284,7 +230,7 @@ def run_experiment(config: Config, out_dir: Path, jobs: int | None = None,
     partial_config.write_text(yaml.safe_dump(prepared.resolved, sort_keys=False), encoding="utf-8")
     os.replace(partial_config, run_dir / CONFIG_FILE)  # a resumable folder never holds half a config
     try:
-        _run(run_dir, prepared, run_dir / LOG_FILE, (), jobs, progress)
+        _run(run_dir, prepared, (), jobs, progress)
     except KeyboardInterrupt:
         raise RunInterrupted(run_dir) from None
     return run_dir
@@ -303,10 +249,7 @@ def resume_run(run_dir: Path, jobs: int | None = None, progress: RunProgress | N
     studies = [record for path in (log_path, partial) for record in read_robustness(path)]
     prepared = prepare(config)
     try:
-        _run(run_dir, prepared, partial, salvaged, jobs, progress, studies)
+        _run(run_dir, prepared, salvaged, jobs, progress, studies, resuming=True)
     except KeyboardInterrupt:
         raise RunInterrupted(run_dir) from None
-    finally:
-        if partial.is_file():
-            os.replace(partial, log_path)
     return run_dir

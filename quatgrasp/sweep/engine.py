@@ -11,13 +11,12 @@ from __future__ import annotations
 import copy
 import dataclasses
 import fcntl
-import os
 import signal
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,11 +25,9 @@ import yaml
 
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import PATH_KEYS, config_digest
-from quatgrasp.experiment.log import EvaluationLog, read_evaluations, read_robustness
-from quatgrasp.experiment.runner import CONFIG_FILE, LOG_FILE, RESUME_SUFFIX, prepare
-# The runner's rule for which logged records a resumed rim point replays (1, 2, ... up to the first gap).
-from quatgrasp.experiment.runner import _replay_of as replay_of
-from quatgrasp.experiment.summary import summarize, write_summary
+from quatgrasp.experiment.log import read_evaluations, read_robustness
+from quatgrasp.experiment.run_state import LOG_FILE, RunSession
+from quatgrasp.experiment.runner import CONFIG_FILE, prepare
 from quatgrasp.experiment.tasks import RimOutcome, RimTask, build_simulator, run_rim_task
 from quatgrasp.resources import models_dir
 from quatgrasp.sweep.executors import Executor
@@ -117,75 +114,12 @@ def run_state(folder: Path, plan: RunPlan) -> str:
     return f"partial: {logged} evaluations logged (budget {budget} per rim point); the next sweep resumes it"
 
 
-@dataclass
-class RunState:
-    """A run being executed: its plan, rim points, replayed records, the outcomes so far and its open log."""
+@dataclass(frozen=True)
+class SweepRun:
+    """A run being executed: its plan and its session (replay, kept studies, outcomes, log, summary)."""
 
     plan: RunPlan
-    folder: Path
-    resolved: dict[str, Any]
-    rim_points: np.ndarray
-    replay: dict[int, tuple[dict[str, Any], ...]]
-    resuming: bool
-    studies: dict[int, dict[str, Any]] = field(default_factory=dict)  # salvaged robustness of finished points
-    outcomes: dict[int, RimOutcome] = field(default_factory=dict)
-    log: EvaluationLog | None = None
-
-    @property
-    def budget(self) -> int:
-        """Real evaluations per rim point."""
-        return int(self.resolved["optimizer"]["budget"])
-
-    @property
-    def log_path(self) -> Path:
-        """Where this session writes: the log itself, or a `.resuming` copy renamed over it at the end."""
-        return self.folder / (LOG_FILE + RESUME_SUFFIX if self.resuming else LOG_FILE)
-
-    def accept(self, outcome: RimOutcome) -> None:
-        """Log a finished rim point's new records (opening the log with the replayed ones first)."""
-        if self.log is None:
-            self.log = EvaluationLog(self.log_path, self.resolved)
-            for index in sorted(self.replay):
-                for record in self.replay[index]:
-                    self.log.write(record)
-            for study in self.studies.values():
-                self.log.write_robustness(study)
-        for record in outcome.records[len(self.replay[outcome.rim_index]):]:
-            self.log.write(record)
-        if outcome.robustness is not None and outcome.robustness is not self.studies.get(outcome.rim_index):
-            self.log.write_robustness(outcome.robustness)
-        self.outcomes[outcome.rim_index] = outcome
-
-    @property
-    def done(self) -> bool:
-        """Whether every rim point has its outcome."""
-        return len(self.outcomes) == len(self.rim_points)
-
-    def finish(self) -> dict[str, Any]:
-        """Close the log (marked complete when every budget was used), rename it; write and return the summary."""
-        complete = self.done and all(len(outcome.records) == self.budget for outcome in self.outcomes.values())
-        if self.log is not None:
-            try:
-                if complete:
-                    self.log.mark_complete()
-            finally:
-                self.log.close()
-                self.log = None
-                if self.resuming:
-                    os.replace(self.log_path, self.folder / LOG_FILE)
-        records, wall_times = [], []
-        for index in range(len(self.rim_points)):
-            outcome = self.outcomes.get(index)
-            replayed = self.replay[index]
-            records.extend(outcome.records if outcome is not None else replayed)
-            earlier = sum(float(record.get("wall_time_s") or 0.0) for record in replayed)
-            wall_times.append(earlier + (outcome.wall_time_s if outcome is not None else 0.0))
-        robustness = {index: outcome.robustness for index, outcome in self.outcomes.items()
-                      if outcome.robustness is not None}
-        summary = summarize(self.resolved, records, self.rim_points.tolist(), complete, wall_times,
-                            robustness=robustness)
-        write_summary(self.folder, summary)
-        return summary
+    session: RunSession
 
 
 @dataclass(frozen=True)
@@ -238,14 +172,14 @@ def sweep_lock(sweep_dir: Path) -> Iterator[None]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def _prepare_runs(plans: Sequence[RunPlan], sweep_dir: Path) -> list[RunState]:
+def _prepare_runs(plans: Sequence[RunPlan], sweep_dir: Path) -> list[SweepRun]:
     """Check every pending run end to end (object, gripper, rim points) and load what it can replay.
 
     Runs sharing an object, gripper and rim-point settings are checked once. Nothing is written for a
     run until all of them passed, so a bad run fails the sweep before any work starts.
     """
     prepared: dict[str, np.ndarray] = {}
-    states = []
+    runs = []
     for plan in plans:
         resolved = plan.config.resolved()
         key = config_digest({section: resolved[section] for section in _PREPARE_SECTIONS})
@@ -254,16 +188,10 @@ def _prepare_runs(plans: Sequence[RunPlan], sweep_dir: Path) -> list[RunState]:
         folder = Path(sweep_dir) / plan.name
         log_path = folder / LOG_FILE
         salvaged = read_evaluations(log_path)[0] if log_path.is_file() else []
-        budget = int(resolved["optimizer"]["budget"])
-        rim_points = prepared[key]
-        replay = {index: replay_of(salvaged, index, budget) for index in range(len(rim_points))}
-        # a study is made only after a finished search: keep it only where the whole budget was salvaged
-        logged_studies = read_robustness(log_path) if log_path.is_file() else []
-        studies = {int(study["rim_index"]): study for study in logged_studies
-                   if len(replay.get(int(study["rim_index"]), ())) == budget}
-        states.append(RunState(plan, folder, resolved, rim_points, replay, resuming=log_path.is_file(),
-                               studies=studies))
-    return states
+        studies = read_robustness(log_path) if log_path.is_file() else []
+        runs.append(SweepRun(plan, RunSession(folder, resolved, prepared[key], salvaged, studies,
+                                              resuming=log_path.is_file())))
+    return runs
 
 
 def run_sweep(spec: SweepSpec, sweep_dir: Path, executor: Executor,
@@ -277,54 +205,52 @@ def run_sweep(spec: SweepSpec, sweep_dir: Path, executor: Executor,
     sweep_dir = Path(sweep_dir)
     skipped = [plan.name for plan in spec.runs if is_finished(sweep_dir / plan.name)]
     pending = [plan for plan in spec.runs if plan.name not in set(skipped)]
-    states = _prepare_runs(pending, sweep_dir)
-    for state in states:
-        state.folder.mkdir(parents=True, exist_ok=True)
-        write_atomic(state.folder / CONFIG_FILE, yaml.safe_dump(state.resolved, sort_keys=False))
+    runs = _prepare_runs(pending, sweep_dir)
+    for run in runs:
+        run.session.folder.mkdir(parents=True, exist_ok=True)
+        write_atomic(run.session.folder / CONFIG_FILE, yaml.safe_dump(run.session.resolved, sort_keys=False))
 
     tasks: list[SweepTask] = []
-    owners: list[RunState] = []
+    owners: list[SweepRun] = []
     bundled_models = str(models_dir())
-    for state in states:
-        for index, point in enumerate(state.rim_points):
-            replay = state.replay[index]
-            if len(replay) == state.budget:
-                state.outcomes[index] = RimOutcome(index, tuple(map(float, point)), list(replay), 0.0,
-                                                   state.studies.get(index))
+    for run in runs:
+        for rim_task in run.session.tasks():
+            if len(rim_task.replay) == run.session.budget:  # fully salvaged: nothing to search
+                run.session.finish_rim(RimOutcome(rim_task.rim_index, rim_task.rim_point, list(rim_task.replay),
+                                                  0.0, rim_task.robustness))
                 continue
-            rim_task = RimTask(state.resolved, index, tuple(float(value) for value in point), replay)
             tasks.append(SweepTask(rim_task, bundled_models))
-            owners.append(state)
-    echo(f"sweep {spec.name}: {len(spec.runs)} runs, {len(skipped)} already finished, {len(states)} to run "
+            owners.append(run)
+    echo(f"sweep {spec.name}: {len(spec.runs)} runs, {len(skipped)} already finished, {len(runs)} to run "
          f"({len(tasks)} rim-point tasks on {executor.workers} worker(s))")
 
     finished: list[str] = []
     incomplete: list[str] = []
     started = time.perf_counter()
     try:
-        for state in states:
-            if state.done:
-                _finish(state, finished, incomplete, len(spec.runs) - len(skipped), started, echo)
+        for run in runs:
+            if run.session.done:
+                _finish(run, finished, incomplete, len(spec.runs) - len(skipped), started, echo)
         for task_index, outcome in executor.map_unordered(run_sweep_task, tasks):
-            state = owners[task_index]
-            state.accept(outcome)
-            if state.done:
-                _finish(state, finished, incomplete, len(spec.runs) - len(skipped), started, echo)
+            run = owners[task_index]
+            run.session.accept(outcome)
+            if run.session.done:
+                _finish(run, finished, incomplete, len(spec.runs) - len(skipped), started, echo)
     finally:
-        for state in states:
-            if not state.done or state.log is not None:
-                state.finish()
-                if state.plan.name not in finished + incomplete:
-                    incomplete.append(state.plan.name)
+        for run in runs:
+            if not run.session.done or run.session.is_open:
+                run.session.finish()
+                if run.plan.name not in finished + incomplete:
+                    incomplete.append(run.plan.name)
     return SweepProgress(skipped=skipped, finished=finished, incomplete=incomplete)
 
 
-def _finish(state: RunState, finished: list[str], incomplete: list[str], total: int, started: float,
+def _finish(run: SweepRun, finished: list[str], incomplete: list[str], total: int, started: float,
             echo: Callable[[str], None]) -> None:
     """Finish one run's folder and report it."""
-    summary = state.finish()
-    (finished if summary["complete"] else incomplete).append(state.plan.name)
+    summary = run.session.finish()
+    (finished if summary["complete"] else incomplete).append(run.plan.name)
     epsilons = ", ".join("-" if rim["best_epsilon"] is None else f"{rim['best_epsilon']:.3g}"
                          for rim in summary["rim_points"])
-    echo(f"[{len(finished) + len(incomplete)}/{total}] {state.plan.name} after {time.perf_counter() - started:.1f} s: "
+    echo(f"[{len(finished) + len(incomplete)}/{total}] {run.plan.name} after {time.perf_counter() - started:.1f} s: "
          f"best epsilon per rim point {epsilons}")

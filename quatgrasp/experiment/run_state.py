@@ -1,0 +1,151 @@
+"""One run's bookkeeping for one session, shared by `quatgrasp run` (runner) and `quatgrasp sweep` (engine).
+
+A session knows which salvaged records each rim point replays, which salvaged robustness studies it keeps
+(only those of fully salvaged rim points: a study is made only after a finished search), writes replayed
+then new records and studies to the log (a `.resuming` copy renamed into place when resuming), marks the
+log complete and writes summary.json. Two copies of this drift apart (the sweep once lost robustness), so
+both callers use this one.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quatgrasp.experiment.log import EvaluationLog
+from quatgrasp.experiment.summary import summarize, write_summary
+from quatgrasp.experiment.tasks import RimOutcome, RimTask
+
+LOG_FILE = "evaluations.mcap"
+RESUME_SUFFIX = ".resuming"
+
+__all__ = ["LOG_FILE", "RESUME_SUFFIX", "RunSession", "replay_of"]
+
+
+def replay_of(records: Sequence[dict[str, Any]], rim_index: int, budget: int) -> tuple[dict[str, Any], ...]:
+    """The logged records of one rim point usable for replay: iterations 1, 2, ... without a gap."""
+    by_iteration = {record["iteration"]: record for record in records if record["rim_index"] == rim_index}
+    replay = []
+    while len(replay) < budget and len(replay) + 1 in by_iteration:
+        replay.append(by_iteration[len(replay) + 1])
+    return tuple(replay)
+
+
+class RunSession:
+    """A run folder being written by this session: replay per rim point, kept studies, the log, the summary.
+
+    New records arrive one by one (`log_record`, as a worker streams them) or with their rim point's
+    outcome (`accept`); `finish_rim` records an outcome whose records are already logged. The log opens on
+    `open()` or on the first write, with the replayed records and kept studies first.
+    """
+
+    def __init__(self, folder: Path, resolved: dict[str, Any], rim_points: np.ndarray,
+                 salvaged: Sequence[dict[str, Any]] = (), salvaged_robustness: Sequence[dict[str, Any]] = (),
+                 resuming: bool = False) -> None:
+        self.folder = Path(folder)
+        self.resolved = resolved
+        self.rim_points = rim_points
+        self.resuming = resuming
+        self.budget = int(resolved["optimizer"]["budget"])
+        indices = range(len(rim_points))
+        self.replay = {index: replay_of(salvaged, index, self.budget) for index in indices}
+        logged_studies = {int(study["rim_index"]): study for study in salvaged_robustness}
+        self.studies = {index: logged_studies[index] for index in indices
+                        if index in logged_studies and len(self.replay[index]) == self.budget}
+        self.new_records: dict[int, list[dict[str, Any]]] = {index: [] for index in indices}
+        self.outcomes: dict[int, RimOutcome] = {}
+        self._log: EvaluationLog | None = None
+
+    @property
+    def log_path(self) -> Path:
+        """Where this session writes: the log itself, or a `.resuming` copy renamed over it at the end."""
+        return self.folder / (LOG_FILE + RESUME_SUFFIX if self.resuming else LOG_FILE)
+
+    @property
+    def is_open(self) -> bool:
+        """Whether the log is open (so `finish` still has to close it)."""
+        return self._log is not None
+
+    @property
+    def done(self) -> bool:
+        """Whether every rim point has its outcome."""
+        return len(self.outcomes) == len(self.rim_points)
+
+    @property
+    def complete(self) -> bool:
+        """Whether every rim point has its outcome and its whole budget in the log."""
+        return self.done and all(len(self.replay[index]) + len(self.new_records[index]) == self.budget
+                                 for index in self.replay)
+
+    def tasks(self) -> list[RimTask]:
+        """One task per rim point, with its records to replay and its kept robustness study."""
+        return [RimTask(self.resolved, index, tuple(float(value) for value in point), self.replay[index],
+                        self.studies.get(index)) for index, point in enumerate(self.rim_points)]
+
+    def open(self) -> EvaluationLog:
+        """The open log; opened on first use with the replayed records and kept studies, in rim order."""
+        if self._log is None:
+            self._log = EvaluationLog(self.log_path, self.resolved)
+            for index in sorted(self.replay):
+                for record in self.replay[index]:
+                    self._log.write(record)
+            for index in sorted(self.studies):
+                self._log.write_robustness(self.studies[index])
+        return self._log
+
+    def log_record(self, record: dict[str, Any]) -> None:
+        """Log one new evaluation record."""
+        self.open().write(record)
+        self.new_records[record["rim_index"]].append(record)
+
+    def accept(self, outcome: RimOutcome) -> None:
+        """Log a finished rim point's records not logged yet, then finish it."""
+        self.open()
+        index = outcome.rim_index
+        for record in outcome.records[len(self.replay[index]) + len(self.new_records[index]):]:
+            self.log_record(record)
+        self.finish_rim(outcome)
+
+    def finish_rim(self, outcome: RimOutcome) -> None:
+        """Keep a rim point's outcome and log its robustness study unless it is the kept one."""
+        if outcome.robustness is not None and outcome.robustness != self.studies.get(outcome.rim_index):
+            self.open().write_robustness(outcome.robustness)
+        self.outcomes[outcome.rim_index] = outcome
+
+    def finish(self, elapsed_s: float | None = None) -> dict[str, Any]:
+        """Close the log (marked complete when every budget was used), rename it; write and return the summary.
+
+        Wall time per rim point: its replayed records' times plus this session's task time (or, for a rim
+        point without an outcome, its new records' times). `elapsed_s` as in `summarize`.
+        """
+        complete = self.complete
+        if self._log is not None:
+            try:
+                if complete:
+                    self._log.mark_complete()
+            finally:
+                self._log.close()
+                self._log = None
+                if self.resuming:
+                    os.replace(self.log_path, self.folder / LOG_FILE)
+        records, wall_times, robustness = [], [], {}
+        for index in range(len(self.rim_points)):
+            outcome = self.outcomes.get(index)
+            new = self.new_records[index]
+            records.extend(self.replay[index] + tuple(new))
+            earlier = sum(float(record.get("wall_time_s") or 0.0) for record in self.replay[index])
+            if outcome is not None:
+                wall_times.append(earlier + outcome.wall_time_s)
+            else:
+                wall_times.append(earlier + sum(float(record.get("wall_time_s") or 0.0) for record in new))
+            study = outcome.robustness if outcome is not None else self.studies.get(index)
+            if study is not None:
+                robustness[index] = study
+        summary = summarize(self.resolved, records, self.rim_points.tolist(), complete, wall_times, elapsed_s,
+                            robustness)
+        write_summary(self.folder, summary)
+        return summary
