@@ -1,0 +1,83 @@
+"""`RunSession`: the one piece of run bookkeeping the runner and the sweep engine share (no simulation here)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quatgrasp.experiment.log import read_evaluations, read_robustness
+from quatgrasp.experiment.run_state import LOG_FILE, RESUME_SUFFIX, RunSession, replay_of
+from quatgrasp.experiment.tasks import RimOutcome
+
+BUDGET = 3
+RIM_POINTS = np.array([[0.02, 0.0, 0.06], [-0.02, 0.0, 0.06], [0.0, 0.02, 0.06]])
+CONFIG = {"name": "session", "optimizer": {"method": "random", "budget": BUDGET, "seed": 0}}
+
+
+def record(rim_index: int, iteration: int, objective: float = 0.0) -> dict:
+    """An evaluation record with the keys the summary reads; 10 ms of wall time each."""
+    return {"rim_index": rim_index, "iteration": iteration, "quaternion": [1.0, 0.0, 0.0, 0.0],
+            "status": "success", "objective": objective, "epsilon": objective, "wall_time_s": 0.01}
+
+
+def study(rim_index: int, best_iteration: int) -> dict:
+    """A robustness record of one rim point's best grasp."""
+    return {"rim_index": rim_index, "best_iteration": best_iteration, "success_rate": 0.5}
+
+
+def test_replay_stops_at_the_first_gap_and_at_the_budget():
+    logged = [record(0, 1), record(0, 2), record(0, 4), record(1, 2), record(2, 1), record(2, 2), record(2, 3),
+              record(2, 4)]
+    assert [r["iteration"] for r in replay_of(logged, 0, BUDGET)] == [1, 2]
+    assert replay_of(logged, 1, BUDGET) == ()
+    assert [r["iteration"] for r in replay_of(logged, 2, BUDGET)] == [1, 2, 3]
+
+
+def test_a_resumed_session_keeps_only_finished_points_studies_and_completes_the_log(tmp_path: Path):
+    salvaged = [record(0, i, objective=i) for i in (1, 2, 3)] + [record(1, 1)]
+    unfinished = {**study(1, 1), "success_rate": 0.9}  # rim 1's search was not finished: its study is dropped
+    studies = [unfinished, study(0, 3)]
+    session = RunSession(tmp_path, CONFIG, RIM_POINTS, salvaged, studies, resuming=True)
+    tasks = session.tasks()
+    assert [len(task.replay) for task in tasks] == [3, 1, 0]
+    assert [task.robustness for task in tasks] == [study(0, 3), None, None]
+
+    session.open()
+    assert session.log_path == tmp_path / (LOG_FILE + RESUME_SUFFIX) and session.log_path.is_file()
+    session.finish_rim(RimOutcome(0, tuple(RIM_POINTS[0]), list(tasks[0].replay), 0.5, study(0, 3)))
+    session.log_record(record(1, 2))  # streamed by a worker before its outcome arrives
+    session.accept(RimOutcome(1, tuple(RIM_POINTS[1]), [record(1, i) for i in (1, 2, 3)], 0.25, study(1, 1)))
+    session.accept(RimOutcome(2, tuple(RIM_POINTS[2]), [record(2, i) for i in (1, 2, 3)], 0.125))
+    summary = session.finish(elapsed_s=1.0)
+
+    assert not session.log_path.exists()  # the .resuming copy was renamed over the log
+    records, complete = read_evaluations(tmp_path / LOG_FILE)
+    assert complete and summary["complete"]
+    assert [(r["rim_index"], r["iteration"]) for r in records] == [
+        (0, 1), (0, 2), (0, 3), (1, 1), (1, 2), (1, 3), (2, 1), (2, 2), (2, 3)]  # replayed first, none twice
+    assert read_robustness(tmp_path / LOG_FILE) == [study(0, 3), study(1, 1)]  # the kept one written once
+    rims = summary["rim_points"]
+    assert [rim["wall_time_s"] for rim in rims] == pytest.approx([0.03 + 0.5, 0.01 + 0.25, 0.125])
+    assert [rim["robustness"] for rim in rims] == [{"best_iteration": 3, "success_rate": 0.5},
+                                                   {"best_iteration": 1, "success_rate": 0.5}, None]
+    assert summary["wall_time_s"] == 1.0 and summary["evaluations"] == 9
+
+
+def test_an_interrupted_session_leaves_an_incomplete_log_and_counts_streamed_time(tmp_path: Path):
+    session = RunSession(tmp_path, CONFIG, RIM_POINTS)
+    session.open()
+    session.log_record(record(0, 1))
+    session.log_record(record(0, 2))
+    summary = session.finish()
+    records, complete = read_evaluations(tmp_path / LOG_FILE)
+    assert len(records) == 2 and not complete and not summary["complete"]
+    assert [rim["wall_time_s"] for rim in summary["rim_points"]] == pytest.approx([0.02, 0.0, 0.0])
+    assert summary["wall_time_s"] == pytest.approx(0.02)  # no elapsed time given: the sum of the rim points' times
+
+
+def test_a_fresh_session_opens_its_log_in_place_on_the_first_outcome(tmp_path: Path):
+    fresh = RunSession(tmp_path / "fresh", CONFIG, RIM_POINTS[:1])
+    (tmp_path / "fresh").mkdir()
+    fresh.accept(RimOutcome(0, tuple(RIM_POINTS[0]), [record(0, i) for i in (1, 2, 3)], 0.1))
+    assert fresh.is_open and fresh.log_path == tmp_path / "fresh" / LOG_FILE
+    assert fresh.finish()["complete"] and read_evaluations(tmp_path / "fresh" / LOG_FILE)[1]
