@@ -193,12 +193,15 @@ def objective_for(status: str, epsilon_value: float, rim_local: bool, penetratio
 
 
 def _quat_to_mat(q: np.ndarray) -> np.ndarray:
+    """One quaternion's matrix with MuJoCo's own arithmetic (not geometry.s3's vectorised one): the poses
+    the simulator sets then match MuJoCo's to the bit, and a single call skips numpy's broadcasting cost."""
     mat = np.empty(9)
     mujoco.mju_quat2Mat(mat, q)
     return mat.reshape(3, 3)
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a * b for single quaternions, with MuJoCo's arithmetic for the same reason as `_quat_to_mat`."""
     out = np.empty(4)
     mujoco.mju_mulQuat(out, a, b)
     return out
