@@ -151,22 +151,30 @@ class GraspResult:
 
     def to_dict(self) -> dict:
         """JSON-ready: arrays to lists, contacts to dicts, non-finite floats to None."""
-        def plain(value):
-            if isinstance(value, np.ndarray):
-                return [plain(v) for v in value.tolist()]
-            if isinstance(value, (float, np.floating)):
-                return float(value) if math.isfinite(value) else None
-            if isinstance(value, (np.integer,)):
-                return int(value)
-            if isinstance(value, dict):
-                return {k: plain(v) for k, v in value.items()}
-            if isinstance(value, list):
-                return [plain(v) for v in value]
-            return value
-
-        out = {f.name: plain(getattr(self, f.name)) for f in fields(self) if f.name != "contacts"}
-        out["contacts"] = [{f.name: plain(getattr(c, f.name)) for f in fields(c)} for c in self.contacts]
+        out = {name: _plain(getattr(self, name)) for name in _RESULT_FIELDS}
+        out["contacts"] = [{name: _plain(getattr(c, name)) for name in _CONTACT_FIELDS} for c in self.contacts]
         return out
+
+
+def _plain(value):
+    """A JSON-ready copy of `value`: arrays to lists, numpy scalars to Python ones, non-finite floats to None."""
+    if isinstance(value, np.ndarray):
+        if value.ndim == 1 and value.dtype.kind == "f":  # the common case (poses, points), without recursing
+            return [v if math.isfinite(v) else None for v in value.tolist()]
+        return [_plain(v) for v in value.tolist()]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    return value
+
+
+_RESULT_FIELDS = tuple(f.name for f in fields(GraspResult) if f.name != "contacts")
+_CONTACT_FIELDS = tuple(f.name for f in fields(Contact))
 
 
 def _band(epsilon_value: float) -> float:
@@ -223,6 +231,14 @@ class _Unstable(Exception):
     """The simulation went unstable (NaN, MuJoCo warning, object flung away)."""
 
 
+def _as_index(addresses: np.ndarray) -> slice | np.ndarray:
+    """A slice for consecutive addresses (a view, cheaper to index with), else the addresses themselves."""
+    addresses = np.asarray(addresses, dtype=int)
+    if len(addresses) and np.array_equal(addresses, np.arange(addresses[0], addresses[0] + len(addresses))):
+        return slice(int(addresses[0]), int(addresses[0]) + len(addresses))
+    return addresses
+
+
 def checked_pose(rim_point: ArrayLike, q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """(rim point (3,), unit quaternion (4,) w-first) of a grasp, or InputError naming the bad argument."""
     rim = np.asarray(rim_point, dtype=float)
@@ -250,6 +266,15 @@ class GraspSimulator:
                                              settings.weld_timeconst)
         self.data = mujoco.MjData(self.model)
         idx = self.index
+        # Views of MjData's buffers, fixed for its lifetime (mj_resetData keeps them): the per-chunk checks
+        # read them without the bindings building a new array each time.
+        self._qpos, self._qvel, self._mocap_pos = self.data.qpos, self.data.qvel, self.data.mocap_pos
+        self._warnings = self.data.warning.number
+        self._failure_mask = np.zeros_like(self._warnings)
+        self._failure_mask[_FAILURE_WARNING_IDS] = 1
+        self._finger_qpos, self._finger_dofs = _as_index(idx.finger_qpos), _as_index(idx.finger_dofs)
+        self._object_xyz = slice(idx.object_qpos, idx.object_qpos + 3)
+        self._object_linear = slice(idx.object_dof, idx.object_dof + 3)
         self._open = np.array([gripper.open_ctrl[n] for n in idx.actuator_names])
         self._close = np.array([gripper.close_ctrl[n] for n in idx.actuator_names])
         self._actuated_qpos = self.model.jnt_qposadr[self.model.actuator_trnid[idx.actuator_ids, 0]]
@@ -258,6 +283,10 @@ class GraspSimulator:
         # (ngeom, ngeom) lookup tables: is a contact between these two geoms hand-object / hand-obstacle?
         self._hand_object_pairs = self._pair_table(idx.is_object_geom)
         self._hand_obstacle_pairs = self._pair_table(idx.is_object_geom | idx.is_table_geom)
+        # the same tables flattened, indexed by contact.geom @ _pair_stride (one gather per test)
+        self._pair_stride = np.array([self.model.ngeom, 1])
+        self._hand_object_flat = self._hand_object_pairs.ravel()
+        self._hand_obstacle_flat = self._hand_obstacle_pairs.ravel()
         self._object_rest = self._settle_object()
         self._free_close = self._record_free_close()
 
@@ -341,11 +370,11 @@ class GraspSimulator:
 
     def _near(self, qpos: np.ndarray) -> bool:
         """Whether a hand geom, fingers at `qpos`, is within the (temporarily set) margin of object or table."""
-        model, data, idx = self.model, self.data, self.index
-        data.qpos[idx.finger_qpos] = qpos
+        model, data = self.model, self.data
+        self._qpos[self._finger_qpos] = qpos
         mujoco.mj_kinematics(model, data)
         mujoco.mj_collision(model, data)
-        return self._hand_contacts(self._hand_obstacle_pairs).size > 0
+        return self._touches(self._hand_obstacle_flat)
 
     def _last_clear_step(self) -> int | None:
         """The last free-closing step up to which the placed hand provably touched nothing, None if it never
@@ -435,6 +464,18 @@ class GraspSimulator:
         hand = self.index.is_hand_geom
         return (hand[:, None] & other[None, :]) | (other[:, None] & hand[None, :])
 
+    def _touches(self, pairs_flat: np.ndarray) -> bool:
+        """Whether any active contact's geom pair is True in `pairs_flat` (a flattened `_pair_table`).
+
+        The same answer as ``_hand_contacts(...).size > 0`` at half the cost: it runs after every chunk.
+        """
+        data = self.data
+        if data.ncon == 0:
+            return False
+        contact = data.contact
+        hit = pairs_flat[contact.geom @ self._pair_stride]
+        return bool(hit.any()) and bool((hit & (contact.exclude == 0)).any())
+
     def _hand_contacts(self, pairs: np.ndarray) -> np.ndarray:
         """Indices (ascending) of active contacts whose geom pair is True in `pairs` (see `_pair_table`)."""
         if self.data.ncon == 0:
@@ -456,10 +497,17 @@ class GraspSimulator:
         """Closest distance between any hand collision geom and the object (capped at 0.2 m)."""
         cap = 0.2
         best = cap
-        for hand_geom in self.index.hand_collision_geoms:
-            for object_geom in self.index.object_geoms:
-                best = min(best, mujoco.mj_geomDistance(self.model, self.data, int(hand_geom), int(object_geom),
-                                                        cap, None))
+        model, data, idx = self.model, self.data, self.index
+        hand, obj = idx.hand_collision_geoms, idx.object_geoms
+        # Bounding spheres bound each pair's distance from below: nearest pairs first, and a pair whose
+        # bound is no closer than the best distance so far cannot change the minimum.
+        centres = np.linalg.norm(data.geom_xpos[hand][:, None, :] - data.geom_xpos[obj][None, :, :], axis=2)
+        bound = centres - model.geom_rbound[hand][:, None] - model.geom_rbound[obj][None, :]
+        for flat in np.argsort(bound, axis=None, kind="stable"):
+            i, j = divmod(int(flat), len(obj))
+            if bound[i, j] >= best:
+                break
+            best = min(best, mujoco.mj_geomDistance(model, data, int(hand[i]), int(obj[j]), cap, None))
         return max(0.0, float(best))
 
     def _object_contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -479,12 +527,13 @@ class GraspSimulator:
 
     def _check(self, start: np.ndarray) -> None:
         """Raise _Unstable on NaN state, a MuJoCo failure warning or an object flung far away."""
-        data, idx = self.data, self.index
-        if data.warning.number[_FAILURE_WARNING_IDS].any():
+        if self._warnings @ self._failure_mask:
             raise _Unstable("MuJoCo reported an unstable state (bad qpos/qvel/qacc or full buffers)")
-        if not math.isfinite(data.qpos.sum() + data.qvel.sum()):  # one sum: NaN or inf anywhere propagates
+        qpos = self._qpos
+        # one sum: NaN or inf anywhere propagates (Python's sum of a short list beats numpy's call overhead)
+        if not math.isfinite(sum(qpos.tolist()) + sum(self._qvel.tolist())):
             raise _Unstable("NaN in the state")
-        offset = data.qpos[idx.object_qpos:idx.object_qpos + 3] - start
+        offset = qpos[self._object_xyz] - start
         if offset @ offset > self.settings.far_distance ** 2:
             raise _Unstable("object flung away")
 
@@ -604,10 +653,11 @@ class GraspSimulator:
             done += chunk
             self._check(start)
             if done >= min_steps:
-                finger_speed = np.abs(data.qvel[idx.finger_dofs]).max(initial=0.0)
-                object_speed = np.linalg.norm(data.qvel[idx.object_dof:idx.object_dof + 3])
+                finger_speed = max(map(abs, self._qvel[self._finger_dofs].tolist()), default=0.0)
+                velocity = self._qvel[self._object_linear]
+                object_speed = math.sqrt(velocity @ velocity)
                 # an object knocked away (no hand contact) need not come to rest before the miss is clear
-                settled = object_speed < settings.object_rest_speed or self._hand_contacts(self._hand_object_pairs).size == 0
+                settled = object_speed < settings.object_rest_speed or not self._touches(self._hand_object_flat)
                 if finger_speed < settings.rest_velocity and settled:
                     break
         state["close_steps"] = done
@@ -638,10 +688,10 @@ class GraspSimulator:
         while done < lift_steps:
             done = min(lift_steps, done + lift_chunk)
             s = done / lift_steps
-            data.mocap_pos[idx.target_mocap] = lift_start + (0.0, 0.0, settings.lift_height * s * s * (3 - 2 * s))
+            self._mocap_pos[idx.target_mocap] = lift_start + (0.0, 0.0, settings.lift_height * s * s * (3 - 2 * s))
             self._step(lift_chunk, timing)
             self._check(start)
-            if self._hand_contacts(self._hand_object_pairs).size == 0:
+            if not self._touches(self._hand_object_flat):
                 snapshot("lifted")
                 return "object_dropped"
         hold_steps = int(np.ceil(settings.hold_time / model.opt.timestep))
@@ -650,7 +700,7 @@ class GraspSimulator:
             self._check(start)
         snapshot("lifted")
         mujoco.mj_forward(model, data)  # contacts of the final state
-        if self._hand_contacts(self._hand_object_pairs).size == 0:
+        if not self._touches(self._hand_object_flat):
             return "object_dropped"
         state["slip"] = float(np.linalg.norm(self._object_in_hand() - relative_before))
         if state["slip"] > settings.slip_threshold:
