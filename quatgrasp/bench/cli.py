@@ -68,10 +68,18 @@ def bench_command(
     grasp: bool = typer.Option(False, "--grasp", help="Benchmark the grasp simulator instead: every bundled goblet "
                                "and pan, 5 rim points x 300 random orientations (--quick: 30); writes "
                                "grasp_summary.csv and grasp_bench.json."),
+    overhead: Optional[Path] = typer.Option(None, "--overhead", help="Profile a run config instead (e.g. "
+                                            "configs/example.yaml): milliseconds per evaluation in mj_step "
+                                            "and outside it, median of --repeats in-process runs; writes "
+                                            "overhead.json."),
+    repeats: int = typer.Option(3, "--repeats", min=1, help="Runs of --overhead (medians are reported)."),
 ) -> None:
     """Run every optimiser on test functions over SO(3) with known maxima; print and save the table."""
     if grasp:
         grasp_bench(out, orientations=30 if quick else 300)
+        return
+    if overhead is not None:
+        overhead_bench(overhead, out, repeats)
         return
     if list_variants:
         for name, text in FUNCTIONS.items():
@@ -107,6 +115,28 @@ def bench_command(
         {"settings": settings, "summary": rows, "overhead_scaling": growth, "runs": [asdict(r) for r in runs]},
         indent=1))
     typer.echo(str(out))
+
+
+def overhead_bench(config: Path, out: Path, repeats: int) -> None:
+    """`quatgrasp bench --overhead CONFIG`: where a run's time goes per evaluation, printed and saved."""
+    from quatgrasp.bench.overhead import profile_run
+    from quatgrasp.sim.bench import machine_info
+
+    profile = profile_run(config, repeats)
+    profile["machine"] = machine_info()
+    median = profile["median"]
+    typer.echo(f"{config}: {median['evaluations']:.0f} evaluations in one process, CPU time, median of {repeats} runs "
+               f"(load {profile['machine']['load_average_1_5_15']})")
+    labels = {"mj_step_ms": "mj_step", "other_mujoco_ms": "other MuJoCo calls", "hull_ms": "GWS hull and merge",
+              "simulator_python_ms": "simulator Python", "optimiser_logging_ms": "optimiser, records, MCAP, run files",
+              "outside_mj_step_ms": "everything outside mj_step"}
+    for key, label in labels.items():
+        typer.echo(f"  {label:38s} {median[key]:7.3f} ms/eval")
+    typer.echo(f"  {'run':38s} {median['wall_s']:7.2f} s wall, {median['cpu_s']:.2f} s CPU "
+               f"(object and simulator set-up {median['setup_s']:.2f} s, not per evaluation)")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "overhead.json").write_text(json.dumps(profile, indent=1))
+    typer.echo(str(out / "overhead.json"))
 
 
 def grasp_bench(out: Path, orientations: int) -> None:

@@ -1,0 +1,112 @@
+"""Where a run's time goes, per evaluation: MuJoCo's own stepping against everything else.
+
+Issue 6 budgets everything outside `mj_step` (optimiser, hull, simulator Python, records, MCAP logging) at
+3 ms per evaluation. This runs a config's whole job in one process (`jobs=1`, no robustness study) with
+timers around MuJoCo's calls, the GWS functions, the simulator's `evaluate` and its construction, so each
+share is measured in the real runner rather than in a mock-up. The timers read CPU time
+(`time.process_time`), so the figures hold up on a shared machine better than wall time would. The process
+hand-off of a multi-worker run (one pickled record per evaluation) is not in it.
+"""
+
+from __future__ import annotations
+
+import statistics
+import tempfile
+import time
+from contextlib import ExitStack, contextmanager
+from pathlib import Path
+from typing import Any, Iterator
+
+import mujoco
+
+import quatgrasp.objects  # noqa: F401  (imported here so that trimesh's import is not timed as start-up)
+from quatgrasp.experiment import runner as runner_module
+from quatgrasp.experiment import tasks as tasks_module
+from quatgrasp.experiment.config import load_config
+from quatgrasp.experiment.runner import run_experiment
+from quatgrasp.sim import grasp as grasp_module
+from quatgrasp.sim.grasp import GraspSimulator
+
+# MuJoCo calls the simulator makes; mj_step is the one issue 6 leaves out of the budget.
+_MUJOCO_CALLS = ("mj_step", "mj_forward", "mj_kinematics", "mj_collision", "mj_geomDistance", "mj_resetData")
+# The simulator's GWS calls, as it imported them (contact merging, epsilon, epsilon with volume).
+_GWS_CALLS = ("merge_contacts", "gws_epsilon", "gws_epsilon_and_volume")
+_clock = time.process_time
+
+
+@contextmanager
+def _timed(owner: Any, name: str, totals: dict[str, float]) -> Iterator[None]:
+    """Replace `owner.name` by a wrapper adding its CPU time to `totals[name]`, restored afterwards."""
+    original = getattr(owner, name)
+    totals.setdefault(name, 0.0)
+
+    def wrapper(*args, **kwargs):
+        tic = _clock()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            totals[name] += _clock() - tic
+
+    setattr(owner, name, wrapper)
+    try:
+        yield
+    finally:
+        setattr(owner, name, original)
+
+
+def profile_once(config_path: Path, overrides: list[str] = ()) -> dict[str, float]:
+    """One in-process run of `config_path`: milliseconds per evaluation in each part, and the count."""
+    config = load_config(config_path, [*overrides, "robustness.trials=0"])
+    totals: dict[str, float] = {"evaluations": 0}
+    setup = dict.fromkeys(_MUJOCO_CALLS, 0.0)  # MuJoCo time spent building simulators, not evaluating
+    original_init, original_evaluate = GraspSimulator.__init__, GraspSimulator.evaluate
+
+    def counted_init(self, *args, **kwargs):
+        before = {name: totals[name] for name in _MUJOCO_CALLS}
+        original_init(self, *args, **kwargs)  # settles the object, records the free close
+        for name in _MUJOCO_CALLS:
+            setup[name] += totals[name] - before[name]
+
+    def counted_evaluate(self, *args, **kwargs):
+        totals["evaluations"] += 1
+        return original_evaluate(self, *args, **kwargs)
+
+    with tempfile.TemporaryDirectory() as out, ExitStack() as stack:
+        for name in _MUJOCO_CALLS:
+            stack.enter_context(_timed(mujoco, name, totals))
+        for name in _GWS_CALLS:
+            stack.enter_context(_timed(grasp_module, name, totals))
+        GraspSimulator.__init__, GraspSimulator.evaluate = counted_init, counted_evaluate
+        stack.callback(setattr, GraspSimulator, "__init__", original_init)
+        stack.callback(setattr, GraspSimulator, "evaluate", original_evaluate)
+        stack.enter_context(_timed(GraspSimulator, "evaluate", totals))
+        stack.enter_context(_timed(GraspSimulator, "__init__", totals))
+        for module in (runner_module, tasks_module):  # mesh and convex parts: prepare and simulator builds
+            stack.enter_context(_timed(module, "build_object", totals))
+        wall, cpu = time.perf_counter(), _clock()
+        run_experiment(config, Path(out), jobs=1)
+        wall, cpu = time.perf_counter() - wall, _clock() - cpu
+    n, hull = totals["evaluations"], sum(totals[name] for name in _GWS_CALLS)
+    mujoco_other = sum(totals[name] - setup[name] for name in _MUJOCO_CALLS if name != "mj_step")
+    step = totals["mj_step"] - setup["mj_step"]
+    build, evaluate = totals["__init__"] + totals["build_object"], totals["evaluate"]
+    per = 1e3 / n
+    return {
+        "evaluations": n,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "setup_s": build,
+        "mj_step_ms": per * step,
+        "other_mujoco_ms": per * mujoco_other,
+        "hull_ms": per * hull,
+        "simulator_python_ms": per * (evaluate - step - mujoco_other - hull),
+        "optimiser_logging_ms": per * (cpu - build - evaluate),  # also the run's folder, config and summary
+        "outside_mj_step_ms": per * (cpu - build - step),
+    }
+
+
+def profile_run(config_path: Path, repeats: int = 3, overrides: list[str] = ()) -> dict[str, Any]:
+    """`profile_once` `repeats` times; medians of every figure, and the single runs."""
+    runs = [profile_once(config_path, overrides) for _ in range(repeats)]
+    medians = {key: statistics.median(run[key] for run in runs) for key in runs[0]}
+    return {"config": str(config_path), "repeats": repeats, "median": medians, "runs": runs}
