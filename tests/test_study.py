@@ -14,7 +14,7 @@ from scipy.spatial import cKDTree
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.log import read_evaluations
 from quatgrasp.geometry.s3 import canonicalize, random_quaternions, rotation_angle
-from quatgrasp.study.best_known import BestKnownTask, read_best_known, run_best_known_task, targets_of, tasks_of
+from quatgrasp.study.best_known import BestKnownTask, merge_best_known, read_best_known, run_best_known_task, targets_of, tasks_of
 from quatgrasp.study.figure import best_grasps_figure
 from quatgrasp.study.grid import covering_radius_bound, refine_locally, super_fibonacci_rotations
 from quatgrasp.study.tables import comparison_rows, load_searches, markdown_table, write_study
@@ -179,3 +179,24 @@ def test_figure_tiles_one_overview_per_object(tiny_study, tmp_path: Path):
     assert out.stat().st_size > 5000
     with pytest.raises(InputError, match="no run of method bamsoo"):
         best_grasps_figure(sweep_dir, tmp_path / "none.png", method="bamsoo", method_axis="optimizer.method")
+
+
+def test_several_best_known_files_merge_to_the_best_entry_per_rim_point(tiny_study, tmp_path: Path):
+    sweep_dir, best_known_path = tiny_study
+    document = json.loads(best_known_path.read_text())
+    better, worse = json.loads(json.dumps(document)), json.loads(json.dumps(document))
+    better["points"][0]["best_objective"] += 1.0
+    worse["points"][1]["best_objective"] -= 1.0
+    (tmp_path / "a.json").write_text(json.dumps(better))
+    (tmp_path / "b.json").write_text(json.dumps(worse))
+    merged = merge_best_known([tmp_path / "b.json", tmp_path / "a.json"])
+    first, second = ((p["object"], p["rim_index"]) for p in document["points"][:2])
+    assert merged[first]["best_objective"] == document["points"][0]["best_objective"] + 1.0
+    assert merged[second]["best_objective"] == document["points"][1]["best_objective"]
+    paths = write_study(sweep_dir, [tmp_path / "a.json", tmp_path / "b.json"], tmp_path / "docs")
+    assert "`a.json`, `b.json`" in paths[0].read_text()
+    moved = json.loads(json.dumps(document))
+    moved["points"][0]["rim_point"] = [9.0, 9.0, 9.0]
+    (tmp_path / "moved.json").write_text(json.dumps(moved))
+    with pytest.raises(InputError, match="moved.json: tiny rim 0 is at"):
+        merge_best_known([tmp_path / "a.json", tmp_path / "moved.json"])

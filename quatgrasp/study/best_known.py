@@ -153,3 +153,26 @@ def read_best_known(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
     if not isinstance(document, dict) or document.get("kind") != BEST_KNOWN_KIND:
         raise InputError(f"{path}: not a best-known file (written by `quatgrasp best-known`)")
     return {(entry["object"], int(entry["rim_index"])): entry for entry in document["points"]}
+
+
+def merge_best_known(paths: list[Path]) -> dict[tuple[str, int], dict[str, Any]]:
+    """Several best-known files as one yardstick: per rim point the entry with the highest best objective.
+
+    Searches of different grids miss different narrow feasible windows (a 5,000-rotation grid is not a
+    superset of a 1,500-rotation one), so the best known grasp of a rim point is the best any of them found.
+    Entries for the same rim point must agree on where it is (InputError naming both files otherwise).
+    """
+    if not paths:
+        raise InputError("--best-known: give at least one best-known file")
+    merged: dict[tuple[str, int], dict[str, Any]] = {}
+    source: dict[tuple[str, int], Path] = {}
+    for path in paths:
+        for key, entry in read_best_known(path).items():
+            known = merged.get(key)
+            if known is not None and np.max(np.abs(np.subtract(known["rim_point"], entry["rim_point"]))) > 1e-6:
+                raise InputError(f"{path}: {key[0]} rim {key[1]} is at {entry['rim_point']}, but "
+                                 f"{source[key]} has it at {known['rim_point']}")
+            if known is None or entry["best_objective"] > known["best_objective"]:
+                merged[key], source[key] = entry, Path(path)
+    return merged
+

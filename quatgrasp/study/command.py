@@ -34,8 +34,9 @@ def best_known_command(
 
 def study_command(
     sweep_dir: Annotated[Path, typer.Argument(help="A sweep folder, e.g. runs/paper.")],
-    best_known: Annotated[Path, typer.Option(help="The file `quatgrasp best-known` wrote.")] = Path(
-        "docs/study/best_known.json"),
+    best_known: Annotated[Optional[list[Path]], typer.Option(
+        help="A file `quatgrasp best-known` wrote; repeat it to set each rim point's yardstick to the best "
+             "entry of several searches. Default: docs/study/best_known.json.")] = None,
     out: Annotated[Path, typer.Option(help="Folder for comparison.md, comparison.json, best_so_far.png.")] = Path(
         "docs/study"),
     figure: Annotated[bool, typer.Option(help="Also render figure2.png: each object with its best grasps.")] = True,
@@ -46,7 +47,7 @@ def study_command(
     from quatgrasp.study.figure import FIGURE_PNG, best_grasps_figure
     from quatgrasp.study.tables import write_study
 
-    for path in write_study(sweep_dir, best_known, out):
+    for path in write_study(sweep_dir, best_known or [Path("docs/study/best_known.json")], out):
         print(path)
     if figure:
         print(best_grasps_figure(sweep_dir, out / FIGURE_PNG, method=figure_method, renderer=renderer))

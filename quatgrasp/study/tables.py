@@ -230,15 +230,21 @@ def best_so_far_figure(searches: Sequence[RimSearch],
     return figure
 
 
-def write_study(sweep_dir: Path, best_known_path: Path, out_dir: Path) -> list[Path]:
-    """Write comparison.md, comparison.json and best_so_far.png for a sweep folder into `out_dir`."""
-    from quatgrasp.study.best_known import read_best_known
+def write_study(sweep_dir: Path, best_known_paths: Path | Sequence[Path], out_dir: Path) -> list[Path]:
+    """Write comparison.md, comparison.json and best_so_far.png for a sweep folder into `out_dir`.
+
+    With several best-known files, each rim point's yardstick is the best entry among them.
+    """
+    from quatgrasp.study.best_known import merge_best_known
+
+    if isinstance(best_known_paths, (str, Path)):
+        best_known_paths = [best_known_paths]
 
     logged = load_searches(sweep_dir)
     searches = [search for search in logged if search.complete]
     if not searches:
         raise InputError(f"{sweep_dir}: no rim point of this sweep has finished its budget yet")
-    best_known = read_best_known(best_known_path)
+    best_known = merge_best_known([Path(path) for path in best_known_paths])
     per_object = comparison_rows(searches, best_known)
     overall = comparison_rows(searches, best_known, group_by="all")
     out_dir = Path(out_dir)
@@ -246,8 +252,8 @@ def write_study(sweep_dir: Path, best_known_path: Path, out_dir: Path) -> list[P
     seeds = sorted({search.seed for search in searches})
     unfinished = len(logged) - len(searches)
     header = (f"Sweep `{Path(sweep_dir).name}`: {len(searches)} finished searches (run x rim point; "
-              f"{unfinished} unfinished left out), seeds {seeds}; best known from "
-              f"`{Path(best_known_path).name}`. Rim grasp = objective >= {RIM_GRASP_OBJECTIVE:g} (local, "
+              f"{unfinished} unfinished left out), seeds {seeds}; best known: the best per rim point of "
+              f"{', '.join(f'`{Path(path).name}`' for path in best_known_paths)}. Rim grasp = objective >= {RIM_GRASP_OBJECTIVE:g} (local, "
               "undisturbed success).\n\n")
     markdown = header + "All objects:\n\n" + markdown_table(overall) + "\nPer object:\n\n" + markdown_table(per_object)
     paths = [out_dir / COMPARISON_MD, out_dir / COMPARISON_JSON, out_dir / BEST_SO_FAR_PNG]
