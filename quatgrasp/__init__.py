@@ -13,3 +13,10 @@ if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
     _os.environ["MUJOCO_GL"] = "egl"
 
 __version__ = "0.1.0"
+
+# The version of the results quatgrasp produces, recorded in summary.json, the MCAP log and best-known files
+# (a file without it is version 1). Bump it with any change that alters an evaluation record (status,
+# objective, epsilon, volume, contacts, poses) or an optimiser's sequence of asked orientations for the same
+# config and seed: physics, GWS, objective formula, optimisers. Pure speed changes that keep every record
+# identical do not bump it. Sweeps, `run --resume` and `study` refuse to mix results of different versions.
+RESULTS_VERSION: int = 1

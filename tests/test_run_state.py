@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quatgrasp.experiment.log import read_evaluations, read_robustness
+from quatgrasp.experiment.log import EvaluationLog, read_evaluations, read_robustness
 from quatgrasp.experiment.run_state import LOG_FILE, RESUME_SUFFIX, RunSession, replay_of
 from quatgrasp.experiment.tasks import RimOutcome
 
@@ -81,3 +81,33 @@ def test_a_fresh_session_opens_its_log_in_place_on_the_first_outcome(tmp_path: P
     fresh.accept(RimOutcome(0, tuple(RIM_POINTS[0]), [record(0, i) for i in (1, 2, 3)], 0.1))
     assert fresh.is_open and fresh.log_path == tmp_path / "fresh" / LOG_FILE
     assert fresh.finish()["complete"] and read_evaluations(tmp_path / "fresh" / LOG_FILE)[1]
+
+
+def _killed_log(path: Path, records: list[dict], studies: list[dict]) -> None:
+    """A log killed after its last study was flushed, before it was marked complete and summary.json written."""
+    with EvaluationLog(path, CONFIG) as log:
+        for item in records:
+            log.write(item)
+        for item in studies:
+            log.write_robustness(item)
+
+
+def test_a_resume_with_every_rim_point_fully_salvaged_ends_with_a_complete_log(tmp_path: Path):
+    records = [record(index, iteration, objective=iteration) for index in range(3) for iteration in (1, 2, 3)]
+    studies = [study(index, 3) for index in range(3)]
+    _killed_log(tmp_path / LOG_FILE, records, studies)
+    salvaged, complete = read_evaluations(tmp_path / LOG_FILE)
+    assert not complete and salvaged == records
+
+    session = RunSession(tmp_path, CONFIG, RIM_POINTS, salvaged, read_robustness(tmp_path / LOG_FILE), resuming=True)
+    for task in session.tasks():  # nothing left to search or study: the runner and the sweep write nothing
+        assert len(task.replay) == BUDGET and task.robustness is not None
+        session.finish_rim(RimOutcome(task.rim_index, task.rim_point, list(task.replay), 0.0, task.robustness))
+    summary = session.finish()
+
+    records_after, complete = read_evaluations(tmp_path / LOG_FILE)
+    assert summary["complete"] and complete
+    assert records_after == records and read_robustness(tmp_path / LOG_FILE) == studies
+    assert not (tmp_path / (LOG_FILE + RESUME_SUFFIX)).exists()
+    summary_again = session.finish()  # finishing twice neither rewrites nor loses the log
+    assert summary_again["complete"] and read_evaluations(tmp_path / LOG_FILE) == (records, True)

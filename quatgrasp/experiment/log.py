@@ -4,6 +4,7 @@ Crash safety (DESIGN.md section 7): the writer keeps its open chunk in memory, s
 flushed as its own chunk and the file is finished in `finally`. An unfinished file (kill -9) cannot be read
 by the seeking reader; `read_evaluations` then salvages every complete chunk with the non-seeking reader.
 The log is marked complete (metadata `quatgrasp.run`) only when every rim point used its whole budget.
+The config metadata also records the results version (quatgrasp.RESULTS_VERSION) the log was written by.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
 from mcap.writer import CompressionType, Writer
 
-from quatgrasp import __version__
+from quatgrasp import RESULTS_VERSION, __version__
 from quatgrasp.errors import InputError
 
 EVALUATION_TOPIC = "/quatgrasp/evaluation"
@@ -152,7 +153,8 @@ class EvaluationLog:
         robustness_schema = self._writer.register_schema(
             ROBUSTNESS_SCHEMA_NAME, "jsonschema", json.dumps(ROBUSTNESS_SCHEMA).encode())
         self._robustness_channel = self._writer.register_channel(ROBUSTNESS_TOPIC, "json", robustness_schema)
-        self._writer.add_metadata(CONFIG_METADATA, {"config": json.dumps(resolved_config, sort_keys=True)})
+        self._writer.add_metadata(CONFIG_METADATA, {"config": json.dumps(resolved_config, sort_keys=True),
+                                                    "results_version": str(RESULTS_VERSION)})
         self._writer.flush()
         self._sequence = 0
         self._closed = False
@@ -225,6 +227,32 @@ def read_evaluations(path: Path) -> tuple[list[dict[str, Any]], bool]:
         raise InputError(f"{path}: not an MCAP file")
     finished, complete = _finished_and_complete(path)
     return _messages(path, EVALUATION_TOPIC, finished), complete
+
+
+def read_results_version(path: Path) -> int | None:
+    """The results version the log was written by (1 for a log from before it was recorded), or None when
+    the file is missing or holds no config metadata yet (killed before it reached the disk).
+
+    Reads from the start up to the config metadata, which the writer puts first, so it works on
+    unfinished files too.
+    """
+    path = Path(path)
+    if not path.is_file():
+        return None
+    version = None
+    with open(path, "rb") as stream:
+        try:
+            for item in NonSeekingReader(stream).iter_metadata():
+                if item.name == CONFIG_METADATA:
+                    version = item.metadata.get("results_version", "1")
+                    break
+        except (McapError, EOFError, ValueError, struct.error):
+            return None  # torn (or foreign) before the config metadata: no results in it
+    if version is None:
+        return None
+    if not version.isdigit() or int(version) < 1:
+        raise InputError(f"{path}: results_version must be a positive integer, got {version!r}")
+    return int(version)
 
 
 def read_robustness(path: Path) -> list[dict[str, Any]]:

@@ -9,6 +9,7 @@ both callers use this one.
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -16,14 +17,54 @@ from typing import Any
 
 import numpy as np
 
-from quatgrasp.experiment.log import EvaluationLog
-from quatgrasp.experiment.summary import summarize, write_summary
+from quatgrasp import RESULTS_VERSION
+from quatgrasp.errors import InputError
+from quatgrasp.experiment.log import EvaluationLog, read_results_version
+from quatgrasp.experiment.summary import SUMMARY_FILE, results_version_of, summarize, write_summary
 from quatgrasp.experiment.tasks import RimOutcome, RimTask
 
 LOG_FILE = "evaluations.mcap"
 RESUME_SUFFIX = ".resuming"
 
-__all__ = ["LOG_FILE", "RESUME_SUFFIX", "RunSession", "replay_of"]
+__all__ = ["LOG_FILE", "RESUME_SUFFIX", "RunSession", "check_results_version", "replay_of", "run_results_version"]
+
+
+def run_results_version(folder: Path) -> int | None:
+    """The results version a run folder's results were made by, None when it holds none yet.
+
+    Read from summary.json and the logs (evaluations.mcap and a killed resume's `.resuming` copy); a file
+    without the field is version 1. InputError naming the folder when its files disagree.
+    """
+    folder = Path(folder)
+    versions: dict[str, int] = {}
+    summary_path = folder / SUMMARY_FILE
+    if summary_path.is_file():
+        try:
+            summary = json.loads(summary_path.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as error:
+            raise InputError(f"{summary_path}: not valid JSON ({error})") from None
+        if isinstance(summary, dict):
+            versions[SUMMARY_FILE] = results_version_of(summary, summary_path)
+    for name in (LOG_FILE, LOG_FILE + RESUME_SUFFIX):
+        version = read_results_version(folder / name)
+        if version is not None:
+            versions[name] = version
+    if len(set(versions.values())) > 1:
+        found = ", ".join(f"{name} says {version}" for name, version in versions.items())
+        raise InputError(f"{folder}: its files disagree on the results version ({found}); move the folder away")
+    return next(iter(versions.values()), None)
+
+
+def check_results_version(folder: Path, remedy: str) -> None:
+    """InputError when a run folder holds results of another results version than this quatgrasp makes.
+
+    Evaluations of another version differ for the same config and seed, so they must not be reused or
+    continued; `remedy` tells the user what to do instead.
+    """
+    version = run_results_version(folder)
+    if version is not None and version != RESULTS_VERSION:
+        raise InputError(f"{folder}: made with results version {version}, but this quatgrasp makes results "
+                         f"version {RESULTS_VERSION} (its evaluations differ); {remedy}")
 
 
 def replay_of(records: Sequence[dict[str, Any]], rim_index: int, budget: int) -> tuple[dict[str, Any], ...]:
@@ -59,6 +100,7 @@ class RunSession:
         self.new_records: dict[int, list[dict[str, Any]]] = {index: [] for index in indices}
         self.outcomes: dict[int, RimOutcome] = {}
         self._log: EvaluationLog | None = None
+        self._log_written = False
 
     @property
     def log_path(self) -> Path:
@@ -90,6 +132,7 @@ class RunSession:
         """The open log; opened on first use with the replayed records and kept studies, in rim order."""
         if self._log is None:
             self._log = EvaluationLog(self.log_path, self.resolved)
+            self._log_written = True
             for index in sorted(self.replay):
                 for record in self.replay[index]:
                     self._log.write(record)
@@ -119,10 +162,15 @@ class RunSession:
     def finish(self, elapsed_s: float | None = None) -> dict[str, Any]:
         """Close the log (marked complete when every budget was used), rename it; write and return the summary.
 
-        Wall time per rim point: its replayed records' times plus this session's task time (or, for a rim
-        point without an outcome, its new records' times). `elapsed_s` as in `summarize`.
+        A resumed run whose every rim point was fully salvaged (records and studies) writes nothing new, yet
+        its salvaged log is not marked complete: the log is then written here (replayed records and kept
+        studies), so log and summary agree. Wall time per rim point: its replayed records' times plus this
+        session's task time (or, for a rim point without an outcome, its new records' times). `elapsed_s`
+        as in `summarize`.
         """
         complete = self.complete
+        if complete and not self._log_written:
+            self.open()
         if self._log is not None:
             try:
                 if complete:

@@ -32,7 +32,7 @@ import yaml
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import Config, load_config
 from quatgrasp.experiment.log import read_evaluations, read_robustness
-from quatgrasp.experiment.run_state import LOG_FILE, RESUME_SUFFIX, RunSession
+from quatgrasp.experiment.run_state import LOG_FILE, RESUME_SUFFIX, RunSession, check_results_version
 from quatgrasp.experiment.tasks import RimOutcome, RimTask, build_object, build_simulator, rim_points_of, run_rim_task
 
 CONFIG_FILE = "config.yaml"
@@ -237,11 +237,16 @@ def run_experiment(config: Config, out_dir: Path, jobs: int | None = None,
 
 
 def resume_run(run_dir: Path, jobs: int | None = None, progress: RunProgress | None = None) -> Path:
-    """Finish an interrupted run in place: replay the salvaged log, continue, rename the new log into place."""
+    """Finish an interrupted run in place: replay the salvaged log, continue, rename the new log into place.
+
+    A run made with another results version is refused before anything is written: its evaluations
+    would differ from new ones for the same config and seed.
+    """
     run_dir = Path(run_dir)
     config_path, log_path = run_dir / CONFIG_FILE, run_dir / LOG_FILE
     if not config_path.is_file():
         raise InputError(f"--resume {run_dir}: not a run folder (no {CONFIG_FILE})")
+    check_results_version(run_dir, f"start it again as a new run: quatgrasp run {config_path}")
     config = load_config(config_path)
     partial = log_path.with_name(LOG_FILE + RESUME_SUFFIX)
     # A resume killed in turn leaves its unfinished new file beside the old log: salvage both.

@@ -11,7 +11,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from quatgrasp import __version__
+from quatgrasp import RESULTS_VERSION, __version__
+from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import config_digest
 
 SUMMARY_FILE = "summary.json"
@@ -42,6 +43,15 @@ def git_hash() -> str | None:
     except (OSError, subprocess.SubprocessError):
         return None
     return f"{commit}-dirty" if dirty else commit
+
+
+def results_version_of(document: dict[str, Any], source: Path | str) -> int:
+    """The `results_version` a summary or best-known document records; 1 when it has none (every file made
+    before the field existed is version 1). InputError naming `source` when it is not a positive integer."""
+    version = document.get("results_version", 1)
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise InputError(f"{source}: results_version must be a positive integer, got {version!r}")
+    return version
 
 
 def best_record(records: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
@@ -86,7 +96,8 @@ def summarize(config_resolved: dict[str, Any], records: Sequence[dict[str, Any]]
               rim_points: Sequence[Sequence[float]], complete: bool, wall_times: Sequence[float],
               elapsed_s: float | None = None,
               robustness: dict[int, dict[str, Any]] | None = None) -> dict[str, Any]:
-    """The whole run's summary: one entry per rim point (in order) plus config digest, versions, git hash.
+    """The whole run's summary: one entry per rim point (in order) plus config digest, results version
+    (quatgrasp.RESULTS_VERSION), package versions and git hash.
 
     `wall_times` are per rim point (they overlap when rim points run in parallel); `elapsed_s` is the
     run's own wall-clock time (the last session's, for a resumed run), their sum when not given.
@@ -103,6 +114,7 @@ def summarize(config_resolved: dict[str, Any], records: Sequence[dict[str, Any]]
         "method": optimizer["method"],
         "budget": optimizer["budget"],
         "seed": optimizer["seed"],
+        "results_version": RESULTS_VERSION,
         "complete": bool(complete),
         "evaluations": len(records),
         "wall_time_s": float(sum(wall_times) if elapsed_s is None else elapsed_s),

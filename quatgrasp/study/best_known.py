@@ -18,9 +18,10 @@ from typing import Any
 import numpy as np
 import yaml
 
+from quatgrasp import RESULTS_VERSION
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import config_digest, load_config
-from quatgrasp.experiment.summary import git_hash
+from quatgrasp.experiment.summary import git_hash, results_version_of
 from quatgrasp.experiment.tasks import build_object, build_simulator, rim_points_of
 from quatgrasp.study.grid import covering_radius_bound, refine_locally, super_fibonacci_rotations
 
@@ -134,7 +135,7 @@ def best_known(paths: Sequence[Path], out: Path, grid: int = 5000, refine: int =
             echo(f"[{done}/{len(tasks)}] {result['object']} rim {result['rim_index']}: best objective "
                  f"{result['best_objective']:.4f}, epsilon {result['best_epsilon']:.4g} ({result['status']}) "
                  f"in {result['wall_time_s']:.0f} s")
-    document = {"kind": BEST_KNOWN_KIND, "grid": grid, "refine": refine, "starts": starts,
+    document = {"kind": BEST_KNOWN_KIND, "results_version": RESULTS_VERSION, "grid": grid, "refine": refine, "starts": starts,
                 "grid_covering_radius_bound_deg": float(np.degrees(covering_radius_bound(grid))),
                 "wall_time_s": time.perf_counter() - started, "git": git_hash(), "points": points}
     out = Path(out)
@@ -143,8 +144,8 @@ def best_known(paths: Sequence[Path], out: Path, grid: int = 5000, refine: int =
     return document
 
 
-def read_best_known(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
-    """A best-known file as {(object name, rim index): entry}; InputError naming the file otherwise."""
+def _read_document(path: Path) -> dict[str, Any]:
+    """A best-known file's whole document; InputError naming the file when it is not one."""
     path = Path(path)
     try:
         document = json.loads(path.read_text(encoding="utf-8"))
@@ -152,22 +153,40 @@ def read_best_known(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
         raise InputError(f"{path}: cannot read a best-known file ({error})") from None
     if not isinstance(document, dict) or document.get("kind") != BEST_KNOWN_KIND:
         raise InputError(f"{path}: not a best-known file (written by `quatgrasp best-known`)")
+    return document
+
+
+def _entries(document: dict[str, Any]) -> dict[tuple[str, int], dict[str, Any]]:
+    """A best-known document's entries by (object name, rim index)."""
     return {(entry["object"], int(entry["rim_index"])): entry for entry in document["points"]}
 
 
-def merge_best_known(paths: list[Path]) -> dict[tuple[str, int], dict[str, Any]]:
+def read_best_known(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
+    """A best-known file as {(object name, rim index): entry}; InputError naming the file otherwise."""
+    return _entries(_read_document(path))
+
+
+def merge_best_known(paths: list[Path], results_version: int | None = None) -> dict[tuple[str, int], dict[str, Any]]:
     """Several best-known files as one yardstick: per rim point the entry with the highest best objective.
 
     Searches of different grids miss different narrow feasible windows (a 5,000-rotation grid is not a
     superset of a 1,500-rotation one), so the best known grasp of a rim point is the best any of them found.
     Entries for the same rim point must agree on where it is (InputError naming both files otherwise).
+    With `results_version` (the compared runs'), a file made with another results version (1 when it does
+    not say) is an InputError naming it: its objectives come from other physics or scoring.
     """
     if not paths:
         raise InputError("--best-known: give at least one best-known file")
     merged: dict[tuple[str, int], dict[str, Any]] = {}
     source: dict[tuple[str, int], Path] = {}
     for path in paths:
-        for key, entry in read_best_known(path).items():
+        document = _read_document(path)
+        version = results_version_of(document, path)
+        if results_version is not None and version != results_version:
+            raise InputError(f"{path}: made with results version {version}, but the sweep's runs are results "
+                             f"version {results_version}; make a new one with `quatgrasp best-known` (or compare "
+                             "a sweep of the same version)")
+        for key, entry in _entries(document).items():
             known = merged.get(key)
             if known is not None and np.max(np.abs(np.subtract(known["rim_point"], entry["rim_point"]))) > 1e-6:
                 raise InputError(f"{path}: {key[0]} rim {key[1]} is at {entry['rim_point']}, but "
@@ -175,4 +194,3 @@ def merge_best_known(paths: list[Path]) -> dict[tuple[str, int], dict[str, Any]]
             if known is None or entry["best_objective"] > known["best_objective"]:
                 merged[key], source[key] = entry, Path(path)
     return merged
-

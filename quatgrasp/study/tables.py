@@ -24,6 +24,7 @@ import yaml  # noqa: E402
 
 from quatgrasp.errors import InputError  # noqa: E402
 from quatgrasp.experiment.log import read_evaluations  # noqa: E402
+from quatgrasp.experiment.run_state import run_results_version  # noqa: E402
 
 #: The objective's lowest band starts here: a rim-local, undisturbed success (quatgrasp.sim.grasp).
 RIM_GRASP_OBJECTIVE = 3.0
@@ -46,6 +47,7 @@ class RimSearch:
     objectives: np.ndarray  # (evaluations,) in iteration order
     epsilons: np.ndarray
     statuses: tuple[str, ...]
+    results_version: int  # of the run (quatgrasp.RESULTS_VERSION when it was made)
 
     @property
     def complete(self) -> bool:
@@ -90,6 +92,7 @@ def load_searches(sweep_dir: Path, method_axis: str = "optimizer") -> list[RimSe
         values = run["matrix_values"]
         method = values.get(method_axis, config["optimizer"]["method"])
         records, _ = read_evaluations(log)
+        results_version = run_results_version(folder)
         by_rim: dict[int, list[dict[str, Any]]] = {}
         for record in records:
             by_rim.setdefault(int(record["rim_index"]), []).append(record)
@@ -101,7 +104,7 @@ def load_searches(sweep_dir: Path, method_axis: str = "optimizer") -> list[RimSe
                 budget=int(config["optimizer"]["budget"]),
                 objectives=np.array([record["objective"] for record in rim_records], dtype=float),
                 epsilons=np.array([record["epsilon"] for record in rim_records], dtype=float),
-                statuses=tuple(record["status"] for record in rim_records)))
+                statuses=tuple(record["status"] for record in rim_records), results_version=results_version))
     return searches
 
 
@@ -233,7 +236,8 @@ def best_so_far_figure(searches: Sequence[RimSearch],
 def write_study(sweep_dir: Path, best_known_paths: Path | Sequence[Path], out_dir: Path) -> list[Path]:
     """Write comparison.md, comparison.json and best_so_far.png for a sweep folder into `out_dir`.
 
-    With several best-known files, each rim point's yardstick is the best entry among them.
+    With several best-known files, each rim point's yardstick is the best entry among them. The runs and
+    every best-known file must share one results version (InputError naming the file otherwise).
     """
     from quatgrasp.study.best_known import merge_best_known
 
@@ -244,7 +248,10 @@ def write_study(sweep_dir: Path, best_known_paths: Path | Sequence[Path], out_di
     searches = [search for search in logged if search.complete]
     if not searches:
         raise InputError(f"{sweep_dir}: no rim point of this sweep has finished its budget yet")
-    best_known = merge_best_known([Path(path) for path in best_known_paths])
+    versions = sorted({search.results_version for search in searches})
+    if len(versions) > 1:
+        raise InputError(f"{sweep_dir}: its runs mix results versions {versions}; compare runs of one version")
+    best_known = merge_best_known([Path(path) for path in best_known_paths], results_version=versions[0])
     per_object = comparison_rows(searches, best_known)
     overall = comparison_rows(searches, best_known, group_by="all")
     out_dir = Path(out_dir)

@@ -4,6 +4,8 @@ Each run is a normal run folder (`config.yaml`, `evaluations.mcap`, `summary.jso
 and `quatgrasp run --resume` work on it. A run whose summary says `complete` is skipped; an interrupted run
 is resumed: its salvaged evaluations are replayed (not simulated again) and the log is rewritten with the
 salvaged plus the new records, renamed into place at the end, exactly as `quatgrasp run --resume` does.
+A run folder made with another results version (quatgrasp.RESULTS_VERSION) is neither skipped nor resumed:
+the sweep refuses it before writing anything.
 """
 
 from __future__ import annotations
@@ -23,12 +25,13 @@ from typing import Any
 import numpy as np
 import yaml
 
+from quatgrasp import RESULTS_VERSION
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import PATH_KEYS, config_digest
 from quatgrasp.experiment.log import read_evaluations, read_robustness
-from quatgrasp.experiment.run_state import LOG_FILE, RunSession
+from quatgrasp.experiment.run_state import LOG_FILE, RunSession, check_results_version, run_results_version
 from quatgrasp.experiment.runner import CONFIG_FILE, prepare
-from quatgrasp.experiment.tasks import RimOutcome, RimTask, build_simulator, run_rim_task
+from quatgrasp.experiment.tasks import RimOutcome, RimTask, build_simulator, robustness_settings, run_rim_task
 from quatgrasp.resources import models_dir
 from quatgrasp.sweep.executors import Executor
 from quatgrasp.sweep.results import RunEntry, read_run_summary, write_atomic
@@ -102,8 +105,25 @@ def is_finished(folder: Path) -> bool:
     return bool(summary and summary.get("complete")) and (folder / LOG_FILE).is_file()
 
 
+def check_results_versions(spec: SweepSpec, sweep_dir: Path) -> None:
+    """InputError naming the first run folder of the sweep made with another results version.
+
+    Its evaluations differ from what this quatgrasp would make for the same config and seed, so it can be
+    neither skipped as finished nor resumed; checked before anything is written.
+    """
+    for plan in spec.runs:
+        folder = Path(sweep_dir) / plan.name
+        if folder.is_dir():
+            check_results_version(folder, "move that folder away or choose another --out for the sweep")
+
+
 def run_state(folder: Path, plan: RunPlan) -> str:
-    """What a run's folder holds, in words: finished, partial (with its logged evaluations), or new."""
+    """What a run's folder holds, in words: finished, partial (with its logged evaluations), new, or
+    made with another results version (which the sweep refuses)."""
+    version = run_results_version(folder) if folder.is_dir() else None
+    if version is not None and version != RESULTS_VERSION:
+        return (f"results version {version}, this quatgrasp makes {RESULTS_VERSION}: the sweep refuses it; "
+                "move it away")
     if is_finished(folder):
         return "finished"
     log_path = folder / LOG_FILE
@@ -137,7 +157,11 @@ def entries_of(spec: SweepSpec, sweep_dir: Path) -> list[RunEntry]:
 
 
 def write_sweep_file(spec: SweepSpec, sweep_dir: Path, overrides: Sequence[str]) -> Path:
-    """Record what this sweep folder holds: the sweep file, its expansion and every run's overrides."""
+    """Record what this sweep folder holds: the sweep file, its expansion and every run's overrides.
+
+    Refuses (InputError, nothing written) a folder whose runs were made with another results version.
+    """
+    check_results_versions(spec, sweep_dir)
     document = {
         "name": spec.name,
         "sweep_file": str(spec.path),
@@ -200,9 +224,11 @@ def run_sweep(spec: SweepSpec, sweep_dir: Path, executor: Executor,
 
     Tasks go out run by run, so runs finish (and their folders become complete) in order; `echo` gets one
     line per finished run. On an error or Ctrl-C every open log is closed and its summary written as
-    incomplete before the exception propagates, so the next invocation resumes those runs.
+    incomplete before the exception propagates, so the next invocation resumes those runs. A run folder
+    made with another results version stops the sweep (InputError) before any work starts.
     """
     sweep_dir = Path(sweep_dir)
+    check_results_versions(spec, sweep_dir)
     skipped = [plan.name for plan in spec.runs if is_finished(sweep_dir / plan.name)]
     pending = [plan for plan in spec.runs if plan.name not in set(skipped)]
     runs = _prepare_runs(pending, sweep_dir)
@@ -215,7 +241,8 @@ def run_sweep(spec: SweepSpec, sweep_dir: Path, executor: Executor,
     bundled_models = str(models_dir())
     for run in runs:
         for rim_task in run.session.tasks():
-            if len(rim_task.replay) == run.session.budget:  # fully salvaged: nothing to search
+            studied = rim_task.robustness is not None or robustness_settings(rim_task.config) is None
+            if len(rim_task.replay) == run.session.budget and studied:  # fully salvaged: nothing to do
                 run.session.finish_rim(RimOutcome(rim_task.rim_index, rim_task.rim_point, list(rim_task.replay),
                                                   0.0, rim_task.robustness))
                 continue
