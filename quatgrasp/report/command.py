@@ -13,9 +13,9 @@ from rich.console import Console
 from rich.table import Table
 
 from quatgrasp.report.data import RunData, load_run, robustness_cell
-from quatgrasp.report.html import format_cell
-from quatgrasp.report.grasps import RENDERERS, check_renderer
-from quatgrasp.report.writer import write_run_report
+
+# The plotting and rendering modules (matplotlib, MuJoCo scenes) are imported where they are used: this
+# module loads with the CLI, and so in every spawned worker process of a run, which never reports.
 
 STATUS_STYLES = {"success": "green", "object_slipped": "yellow", "object_dropped": "dark_orange",
                  "collision_initially": "bright_black", "simulation_failure": "red"}
@@ -27,6 +27,8 @@ def summary_table(run: RunData) -> Table:
     "1st success" is the 1-based iteration of the first successful evaluation, "-" when none succeeded;
     "robust" is how many perturbed re-simulations of the best grasp succeeded ("-": no study).
     """
+    from quatgrasp.report.html import format_cell
+
     state = "complete" if run.complete else "INCOMPLETE"
     table = Table(title=f"{run.name}: {state} ({run.summary_source})", title_justify="left",
                   box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
@@ -52,7 +54,7 @@ def summary_table(run: RunData) -> Table:
 def report_command(
     run_dir: Annotated[Path, typer.Argument(help="A run folder written by `quatgrasp run`, or a sweep folder of `quatgrasp sweep`.")],
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON instead of the table.")] = False,
-    renderer: Annotated[str, typer.Option(help=f"Grasp pictures: {', '.join(RENDERERS)}.")] = "auto",
+    renderer: Annotated[str, typer.Option(help="Grasp pictures: auto, mujoco or matplotlib.")] = "auto",
     out: Annotated[Path | None, typer.Option(help="Report folder (default RUN_DIR/report).")] = None,
 ) -> None:
     """Summarise a run: a table of the best grasp per rim point, and RUN_DIR/report/index.html with pictures.
@@ -61,8 +63,11 @@ def report_command(
 
     The last line of output is the path of index.html (with --json, stdout holds only the JSON).
     """
-    check_renderer(renderer)
+    from quatgrasp.report.grasps import check_renderer
+    from quatgrasp.report.writer import write_run_report
     from quatgrasp.sweep.report import is_sweep_folder, report_sweep
+
+    check_renderer(renderer)
 
     if is_sweep_folder(run_dir):
         report_sweep(run_dir, as_json=as_json, renderer=renderer, out=out)

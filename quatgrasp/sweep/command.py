@@ -17,7 +17,6 @@ from quatgrasp.resources import configs_dir
 from quatgrasp.sweep.engine import (entries_of, ignore_interrupts, run_state, run_sweep, sweep_lock,
                                     write_sweep_file)
 from quatgrasp.sweep.executors import make_executor
-from quatgrasp.sweep.plots import COMPARISON_PLOT, comparison_png
 from quatgrasp.sweep.results import (JUNIT_FILE, check_thresholds, collect_rows, verdict, write_junit,
                                      write_summary_files)
 from quatgrasp.sweep.spec import load_sweep
@@ -79,6 +78,8 @@ def sweep_command(
     sweep_info = {"name": spec.name, "sweep_file": str(spec.path), "runs_total": len(entries)}
     write_summary_files(sweep_dir, sweep_info, spec.axes, entries, rows, result)
     write_junit(sweep_dir / JUNIT_FILE, spec.name, entries, rows, fail_under)
+    from quatgrasp.sweep.plots import COMPARISON_PLOT, comparison_png  # matplotlib: not at CLI start-up
+
     (sweep_dir / COMPARISON_PLOT).write_bytes(comparison_png(rows, spec.axes, f"sweep {spec.name}"))
     _echo(f"sweep {spec.name}: {len(progress.finished)} runs finished now, {len(progress.skipped)} were already "
           f"finished, {len(progress.incomplete)} incomplete")
