@@ -16,11 +16,15 @@ import yaml
 from mcap.reader import make_reader
 from typer.testing import CliRunner
 
+from quatgrasp import RESULTS_VERSION
 from quatgrasp.cli import app
-from quatgrasp.experiment.log import EVALUATION_SCHEMA, EVALUATION_TOPIC, EvaluationLog, read_evaluations
+from quatgrasp.experiment import run_state
+from quatgrasp.experiment.log import (EVALUATION_SCHEMA, EVALUATION_TOPIC, EvaluationLog, read_evaluations,
+                                      read_robustness)
 from quatgrasp.experiment.runner import new_run_dir
 from quatgrasp.experiment.summary import GRASP_KEYS
 from quatgrasp.quality import epsilon
+from quatgrasp.report.data import load_run
 from quatgrasp.resources import model_path
 
 # Keys that measure time rather than the result: excluded when runs are compared.
@@ -238,3 +242,47 @@ def test_resume_salvages_the_file_of_a_killed_resume_too(goblet_config: Path, tm
         return sorted(rs, key=lambda record: (record["rim_index"], record["iteration"]))
     assert by_key(records) == by_key(full)  # timings too: every record was replayed, none re-simulated
     assert not (run_dir / "evaluations.mcap.resuming").exists()
+
+
+def test_resume_of_a_run_killed_after_its_last_study_completes_the_log(goblet_config: Path, tmp_path: Path) -> None:
+    result = invoke("run", str(goblet_config), "--out", str(tmp_path), "--jobs", "1", "--set", "robustness.trials=3")
+    run_dir = Path(result.stdout.splitlines()[-1])
+    log_path = run_dir / "evaluations.mcap"
+    records, studies = read_evaluations(log_path)[0], read_robustness(log_path)
+    assert len(records) == 12 and len(studies) == 2
+    # killed after the last study was flushed, before the log was marked complete and summary.json written
+    (run_dir / "summary.json").unlink()
+    with EvaluationLog(log_path, yaml.safe_load((run_dir / "config.yaml").read_text())) as log:
+        for record in records:
+            log.write(record)
+        for study in studies:
+            log.write_robustness(study)
+    assert not read_evaluations(log_path)[1]
+
+    result = invoke("run", "--resume", str(run_dir), "--jobs", "1")
+    assert result.exit_code == 0, result.stderr
+    resumed, complete = read_evaluations(log_path)
+    assert complete and resumed == records and read_robustness(log_path) == studies
+    summary = json.loads((run_dir / "summary.json").read_text())
+    reported = load_run(run_dir)
+    assert summary["complete"] and reported.complete and reported.summary == summary and not reported.notes
+
+
+def test_resume_refuses_a_run_of_another_results_version_and_writes_nothing(goblet_config: Path, tmp_path: Path,
+                                                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    result = invoke("run", str(goblet_config), "--out", str(tmp_path), "--jobs", "1", "--set", "optimizer.budget=2",
+                    "--set", "robustness.trials=0")
+    run_dir = Path(result.stdout.splitlines()[-1])
+    (run_dir / "summary.json").unlink()                      # killed: only the log says which version made it
+
+    def snapshot() -> dict[str, tuple[bytes, int]]:
+        return {path.name: (path.read_bytes(), path.stat().st_mtime_ns) for path in run_dir.iterdir()}
+
+    before = snapshot()
+    monkeypatch.setattr(run_state, "RESULTS_VERSION", RESULTS_VERSION + 1)  # quatgrasp after an upgrade
+    result = invoke("run", "--resume", str(run_dir), "--jobs", "1")
+    assert result.exit_code == 2
+    assert (f"error: {run_dir}: made with results version {RESULTS_VERSION}, but this quatgrasp makes results "
+            f"version {RESULTS_VERSION + 1}") in result.stderr
+    assert f"quatgrasp run {run_dir / 'config.yaml'}" in result.stderr and "Traceback" not in result.output
+    assert snapshot() == before

@@ -1,12 +1,17 @@
 """`RunSession`: the one piece of run bookkeeping the runner and the sweep engine share (no simulation here)."""
 
+import json
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from quatgrasp import RESULTS_VERSION
+from quatgrasp.errors import InputError
 from quatgrasp.experiment.log import EvaluationLog, read_evaluations, read_robustness
-from quatgrasp.experiment.run_state import LOG_FILE, RESUME_SUFFIX, RunSession, replay_of
+from quatgrasp.experiment.run_state import (LOG_FILE, RESUME_SUFFIX, RunSession, check_results_version, replay_of,
+                                            run_results_version)
 from quatgrasp.experiment.tasks import RimOutcome
 
 BUDGET = 3
@@ -111,3 +116,38 @@ def test_a_resume_with_every_rim_point_fully_salvaged_ends_with_a_complete_log(t
     assert not (tmp_path / (LOG_FILE + RESUME_SUFFIX)).exists()
     summary_again = session.finish()  # finishing twice neither rewrites nor loses the log
     assert summary_again["complete"] and read_evaluations(tmp_path / LOG_FILE) == (records, True)
+
+
+def test_a_run_folder_without_results_version_is_version_1(tmp_path: Path):
+    from mcap.writer import Writer
+
+    from quatgrasp.experiment.log import CONFIG_METADATA, read_results_version
+
+    assert run_results_version(tmp_path) is None                    # holds no results yet
+    with open(tmp_path / LOG_FILE, "wb") as stream:                 # a log as written before the field existed
+        writer = Writer(stream)
+        writer.start()
+        writer.add_metadata(CONFIG_METADATA, {"config": json.dumps(CONFIG)})
+        writer.finish()
+    assert read_results_version(tmp_path / LOG_FILE) == 1
+    (tmp_path / "summary.json").write_text(json.dumps({"name": "session", "complete": True}))
+    assert run_results_version(tmp_path) == 1
+    check_results_version(tmp_path, "never raised")
+
+
+def test_a_run_folder_of_another_results_version_is_refused_naming_both_versions(tmp_path: Path):
+    session = RunSession(tmp_path, CONFIG, RIM_POINTS[:1])
+    session.accept(RimOutcome(0, tuple(RIM_POINTS[0]), [record(0, i) for i in (1, 2, 3)], 0.1))
+    summary = session.finish()
+    assert summary["results_version"] == RESULTS_VERSION and run_results_version(tmp_path) == RESULTS_VERSION
+    newer = RESULTS_VERSION + 1
+    (tmp_path / "summary.json").write_text(json.dumps({**summary, "results_version": newer}))
+    with pytest.raises(InputError, match="its files disagree on the results version"):
+        check_results_version(tmp_path, "do something")             # summary and log must not disagree
+    (tmp_path / LOG_FILE).unlink()
+    with pytest.raises(InputError, match=re.escape(f"{tmp_path}: made with results version {newer}, but this "
+                                                   f"quatgrasp makes results version {RESULTS_VERSION} ") + ".*; do something"):
+        check_results_version(tmp_path, "do something")
+    (tmp_path / "summary.json").write_text(json.dumps({**summary, "results_version": "2"}))
+    with pytest.raises(InputError, match="summary.json: results_version must be a positive integer"):
+        run_results_version(tmp_path)

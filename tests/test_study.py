@@ -200,3 +200,33 @@ def test_several_best_known_files_merge_to_the_best_entry_per_rim_point(tiny_stu
     (tmp_path / "moved.json").write_text(json.dumps(moved))
     with pytest.raises(InputError, match="moved.json: tiny rim 0 is at"):
         merge_best_known([tmp_path / "a.json", tmp_path / "moved.json"])
+
+
+def test_best_known_files_of_another_results_version_are_refused(tiny_study, tmp_path: Path):
+    from quatgrasp import RESULTS_VERSION
+
+    sweep_dir, best_known_path = tiny_study
+    document = json.loads(best_known_path.read_text())
+    assert document["results_version"] == RESULTS_VERSION
+    assert {search.results_version for search in load_searches(sweep_dir)} == {RESULTS_VERSION}
+    other = {**document, "results_version": RESULTS_VERSION + 1}
+    (tmp_path / "other.json").write_text(json.dumps(other))
+    with pytest.raises(InputError, match=f"other.json: made with results version {RESULTS_VERSION + 1}, but the "
+                                         f"sweep's runs are results version {RESULTS_VERSION}"):
+        write_study(sweep_dir, [best_known_path, tmp_path / "other.json"], tmp_path / "docs")
+    assert not (tmp_path / "docs").exists()
+    result = invoke("study", sweep_dir, "--best-known", tmp_path / "other.json", "--out", tmp_path / "docs",
+                    "--no-figure")
+    assert result.exit_code == 2 and "other.json: made with results version" in result.output
+
+
+def test_best_known_files_without_results_version_are_version_1(tiny_study, tmp_path: Path):
+    sweep_dir, best_known_path = tiny_study
+    document = json.loads(best_known_path.read_text())
+    del document["results_version"]                                   # as every file made before the field
+    (tmp_path / "old.json").write_text(json.dumps(document))
+    assert merge_best_known([tmp_path / "old.json"], results_version=1) == read_best_known(best_known_path)
+    with pytest.raises(InputError, match="old.json: made with results version 1"):
+        merge_best_known([tmp_path / "old.json"], results_version=2)
+    bundled = sorted((Path(__file__).parent.parent / "docs" / "study").glob("best_known*.json"))
+    assert len(bundled) == 2 and merge_best_known(bundled, results_version=1)

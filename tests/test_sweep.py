@@ -325,3 +325,81 @@ def test_the_bundled_ci_sweep_gives_a_verdict_and_a_junit_case_per_run(tmp_path:
     below = sum(row["best_epsilon"] < 0 for row in rows)
     assert (result.exit_code == 1) == (below / len(rows) > 0.25)
     assert len(ElementTree.parse(sweep_dir / "junit.xml").getroot().findall(".//testcase")) == len(spec.runs)
+
+
+def _killed_log(folder: Path, records: list[dict], studies: list[dict]) -> None:
+    """Rewrite a run's log as a sweep killed after these were flushed: not marked complete, no summary.json."""
+    import yaml
+
+    from quatgrasp.experiment.log import EvaluationLog
+
+    (folder / "summary.json").unlink(missing_ok=True)
+    with EvaluationLog(folder / "evaluations.mcap", yaml.safe_load((folder / "config.yaml").read_text())) as log:
+        for record in records:
+            log.write(record)
+        for study in studies:
+            log.write_robustness(study)
+
+
+def test_a_sweep_resuming_fully_salvaged_runs_completes_their_logs(tmp_path: Path):
+    from quatgrasp.report.data import load_run
+
+    write_base_config(tmp_path, budget=3, rim_count=2)
+    sweep = write_sweep(tmp_path, {"optimizer.seed": [0]})
+    assert invoke("sweep", sweep, "--out", tmp_path / "out", "--jobs", "1").exit_code == 0
+    (folder,) = _run_folders(tmp_path / "out" / "tiny")
+    log_path = folder / "evaluations.mcap"
+    records, studies = read_evaluations(log_path)[0], read_robustness(log_path)
+    assert len(records) == 6 and len(studies) == 2
+
+    _killed_log(folder, records, studies)        # killed after the last study: nothing is left to do
+    result = invoke("sweep", sweep, "--out", tmp_path / "out", "--jobs", "1")
+    assert result.exit_code == 0, result.output
+    assert read_evaluations(log_path) == (records, True) and read_robustness(log_path) == studies
+    summary = json.loads((folder / "summary.json").read_text())
+    reported = load_run(folder)
+    assert summary["complete"] and reported.complete and reported.summary == summary
+
+    _killed_log(folder, records, studies[:1])    # killed before rim 1's study: it is made, not skipped
+    assert invoke("sweep", sweep, "--out", tmp_path / "out", "--jobs", "1").exit_code == 0
+    assert read_evaluations(log_path) == (records, True)
+    assert [{k: v for k, v in study.items() if k != "wall_time_s"} for study in read_robustness(log_path)] == [
+        {k: v for k, v in study.items() if k != "wall_time_s"} for study in studies]
+    assert all(rim["robustness"] for rim in json.loads((folder / "summary.json").read_text())["rim_points"])
+
+
+def test_a_sweep_refuses_run_folders_of_another_results_version_before_writing(tmp_path: Path,
+                                                                                monkeypatch: pytest.MonkeyPatch):
+    from quatgrasp import RESULTS_VERSION
+    from quatgrasp.experiment import run_state
+    from quatgrasp.sweep import engine
+
+    write_base_config(tmp_path, budget=2, rim_count=1)
+    sweep = write_sweep(tmp_path, {"optimizer.seed": [0, 1]})
+    assert invoke("sweep", sweep, "--out", tmp_path / "out", "--jobs", "1").exit_code == 0
+    sweep_dir = tmp_path / "out" / "tiny"
+    first = _run_folders(sweep_dir)[0]
+
+    def snapshot() -> dict[Path, tuple[bytes, int]]:
+        return {path: (path.read_bytes(), path.stat().st_mtime_ns) for path in sweep_dir.rglob("*")
+                if path.is_file() and path.name != ".sweep.lock"}
+
+    before = snapshot()
+    upgraded = RESULTS_VERSION + 1                                        # quatgrasp after a physics change
+    monkeypatch.setattr(run_state, "RESULTS_VERSION", upgraded)
+    monkeypatch.setattr(engine, "RESULTS_VERSION", upgraded)
+    result = invoke("sweep", sweep, "--out", tmp_path / "out", "--jobs", "1")
+    assert result.exit_code == 2 and result.output.startswith(f"error: {first}: made with results version "
+                                                              f"{RESULTS_VERSION}, but this quatgrasp makes "
+                                                              f"results version {upgraded}")
+    assert "move that folder away or choose another --out" in result.output
+    assert snapshot() == before
+    listed = invoke("sweep", sweep, "--out", tmp_path / "out", "--list")
+    assert listed.stdout.count(f"\tresults version {RESULTS_VERSION}, this quatgrasp makes {upgraded}") == 2
+
+    monkeypatch.undo()                                                   # back to this quatgrasp's version
+    summary = json.loads((first / "summary.json").read_text())
+    del summary["results_version"]                                       # as every run made before the field
+    (first / "summary.json").write_text(json.dumps(summary))
+    again = invoke("sweep", sweep, "--out", tmp_path / "out", "--jobs", "1")
+    assert again.exit_code == 0 and "2 already finished, 0 to run" in again.output
