@@ -159,8 +159,12 @@ def _run_in_worker(task: RimTask) -> RimOutcome:
     return run_rim_task(task, emit=_worker_queue.put, simulator=_simulator_for(task.config))
 
 
-def _execute(tasks: Sequence[RimTask], session: RunSession, jobs: int, progress: RunProgress | None) -> None:
-    """Run the tasks (in-process for one job, else a process pool); every new record goes to the session's log."""
+def _execute(tasks: Sequence[RimTask], session: RunSession, jobs: int, progress: RunProgress | None,
+             grasp_object: Any = None) -> None:
+    """Run the tasks (in-process for one job, else a process pool); every new record goes to the session's log.
+
+    `grasp_object`, the object already loaded for the run, spares the in-process path loading it again.
+    """
 
     def accept(record: dict[str, Any]) -> None:
         session.log_record(record)
@@ -168,7 +172,8 @@ def _execute(tasks: Sequence[RimTask], session: RunSession, jobs: int, progress:
             progress.update(record)
 
     if jobs <= 1 or len(tasks) <= 1:
-        simulator = build_simulator(tasks[0].config) if tasks else None  # the tasks of a run share one config
+        # the tasks of a run share one config
+        simulator = build_simulator(tasks[0].config, grasp_object) if tasks else None
         for task in tasks:
             session.finish_rim(run_rim_task(task, emit=accept, simulator=simulator))
         return
@@ -214,7 +219,7 @@ def _run(run_dir: Path, prepared: Prepared, salvaged: Sequence[dict[str, Any]], 
                        {task.rim_index: len(task.replay) for task in tasks})
     try:
         session.open()
-        _execute(tasks, session, jobs or default_jobs(), progress)
+        _execute(tasks, session, jobs or default_jobs(), progress, prepared.grasp_object)
     finally:
         if progress is not None:
             progress.close()
