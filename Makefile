@@ -29,10 +29,11 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(PY) -m pytest -m slow
 
-## Benchmarks: optimisers on known functions, and grasp evaluation speed.
+## Benchmarks: optimisers on known functions, grasp evaluation speed, and a run's time per evaluation.
 bench: $(STAMP)
 	$(QG) bench --out runs/bench
 	$(QG) bench --grasp --out runs/bench
+	$(QG) bench --overhead configs/example.yaml --out runs/bench
 	$(PY) -m pytest -m slow
 
 ## The paper's study: every method on the bundled goblets and pans (resumable), set against the best-known
