@@ -35,12 +35,15 @@ _clock = time.process_time
 
 
 @contextmanager
-def _timed(owner: Any, name: str, totals: dict[str, float]) -> Iterator[None]:
-    """Replace `owner.name` by a wrapper adding its CPU time to `totals[name]`, restored afterwards."""
+def _timed(owner: Any, name: str, totals: dict[str, float], calls: dict[str, int]) -> Iterator[None]:
+    """Replace `owner.name` by a wrapper adding its CPU time to `totals[name]` and counting its calls in
+    `calls[name]`, restored afterwards."""
     original = getattr(owner, name)
     totals.setdefault(name, 0.0)
+    calls.setdefault(name, 0)
 
     def wrapper(*args, **kwargs):
+        calls[name] += 1
         tic = _clock()
         try:
             return original(*args, **kwargs)
@@ -57,9 +60,10 @@ def _timed(owner: Any, name: str, totals: dict[str, float]) -> Iterator[None]:
 def profile_once(config_path: Path, overrides: list[str] = ()) -> dict[str, float]:
     """One in-process run of `config_path`: milliseconds per evaluation in each part, and the count."""
     config = load_config(config_path, [*overrides, "robustness.trials=0"])
-    totals: dict[str, float] = {"evaluations": 0}
+    totals: dict[str, float] = {}
+    calls: dict[str, int] = {}
     setup = dict.fromkeys(_MUJOCO_CALLS, 0.0)  # MuJoCo time spent building simulators, not evaluating
-    original_init, original_evaluate = GraspSimulator.__init__, GraspSimulator.evaluate
+    original_init = GraspSimulator.__init__
 
     def counted_init(self, *args, **kwargs):
         before = {name: totals[name] for name in _MUJOCO_CALLS}
@@ -67,26 +71,21 @@ def profile_once(config_path: Path, overrides: list[str] = ()) -> dict[str, floa
         for name in _MUJOCO_CALLS:
             setup[name] += totals[name] - before[name]
 
-    def counted_evaluate(self, *args, **kwargs):
-        totals["evaluations"] += 1
-        return original_evaluate(self, *args, **kwargs)
-
     with tempfile.TemporaryDirectory() as out, ExitStack() as stack:
         for name in _MUJOCO_CALLS:
-            stack.enter_context(_timed(mujoco, name, totals))
+            stack.enter_context(_timed(mujoco, name, totals, calls))
         for name in _GWS_CALLS:
-            stack.enter_context(_timed(grasp_module, name, totals))
-        GraspSimulator.__init__, GraspSimulator.evaluate = counted_init, counted_evaluate
+            stack.enter_context(_timed(grasp_module, name, totals, calls))
+        GraspSimulator.__init__ = counted_init
         stack.callback(setattr, GraspSimulator, "__init__", original_init)
-        stack.callback(setattr, GraspSimulator, "evaluate", original_evaluate)
-        stack.enter_context(_timed(GraspSimulator, "evaluate", totals))
-        stack.enter_context(_timed(GraspSimulator, "__init__", totals))
+        stack.enter_context(_timed(GraspSimulator, "evaluate", totals, calls))
+        stack.enter_context(_timed(GraspSimulator, "__init__", totals, calls))
         for module in (runner_module, tasks_module):  # mesh and convex parts: prepare and simulator builds
-            stack.enter_context(_timed(module, "build_object", totals))
+            stack.enter_context(_timed(module, "build_object", totals, calls))
         wall, cpu = time.perf_counter(), _clock()
         run_experiment(config, Path(out), jobs=1)
         wall, cpu = time.perf_counter() - wall, _clock() - cpu
-    n, hull = totals["evaluations"], sum(totals[name] for name in _GWS_CALLS)
+    n, hull = calls["evaluate"], sum(totals[name] for name in _GWS_CALLS)
     mujoco_other = sum(totals[name] - setup[name] for name in _MUJOCO_CALLS if name != "mj_step")
     step = totals["mj_step"] - setup["mj_step"]
     build, evaluate = totals["__init__"] + totals["build_object"], totals["evaluate"]
