@@ -280,13 +280,11 @@ class GraspSimulator:
         self._actuated_qpos = self.model.jnt_qposadr[self.model.actuator_trnid[idx.actuator_ids, 0]]
         self._center = np.asarray(obj.center_of_mass, dtype=float)
         self._torque_scale = 1.0 / float(obj.r_max)
-        # (ngeom, ngeom) lookup tables: is a contact between these two geoms hand-object / hand-obstacle?
+        # Lookup tables, is a contact between these two geoms hand-object / hand-obstacle? (ngeom, ngeom)
+        # flattened, indexed by contact.geom @ _pair_stride: one gather per test
+        self._pair_stride = np.array([self.model.ngeom, 1])
         self._hand_object_pairs = self._pair_table(idx.is_object_geom)
         self._hand_obstacle_pairs = self._pair_table(idx.is_object_geom | idx.is_table_geom)
-        # the same tables flattened, indexed by contact.geom @ _pair_stride (one gather per test)
-        self._pair_stride = np.array([self.model.ngeom, 1])
-        self._hand_object_flat = self._hand_object_pairs.ravel()
-        self._hand_obstacle_flat = self._hand_obstacle_pairs.ravel()
         self._object_rest = self._settle_object()
         self._free_close = self._record_free_close()
 
@@ -374,7 +372,7 @@ class GraspSimulator:
         self._qpos[self._finger_qpos] = qpos
         mujoco.mj_kinematics(model, data)
         mujoco.mj_collision(model, data)
-        return self._touches(self._hand_obstacle_flat)
+        return self._touches(self._hand_obstacle_pairs)
 
     def _last_clear_step(self) -> int | None:
         """The last free-closing step up to which the placed hand provably touched nothing, None if it never
@@ -460,29 +458,29 @@ class GraspSimulator:
         data.mocap_quat[idx.target_mocap] = quat
 
     def _pair_table(self, other: np.ndarray) -> np.ndarray:
-        """(ngeom, ngeom) bool: True where one geom is a hand collision geom and the other is flagged in `other`."""
+        """Flattened (ngeom * ngeom,) bool: True where one geom is a hand collision geom and the other is
+        flagged in `other`; entry `g1 * ngeom + g2` is the pair (g1, g2)."""
         hand = self.index.is_hand_geom
-        return (hand[:, None] & other[None, :]) | (other[:, None] & hand[None, :])
+        return ((hand[:, None] & other[None, :]) | (other[:, None] & hand[None, :])).ravel()
 
-    def _touches(self, pairs_flat: np.ndarray) -> bool:
-        """Whether any active contact's geom pair is True in `pairs_flat` (a flattened `_pair_table`).
+    def _touches(self, pairs: np.ndarray) -> bool:
+        """Whether any active contact's geom pair is True in `pairs` (a `_pair_table`).
 
-        The same answer as ``_hand_contacts(...).size > 0`` at half the cost: it runs after every chunk.
+        The same answer as ``_hand_contacts(pairs).size > 0``, cheaper: it runs after every chunk.
         """
         data = self.data
         if data.ncon == 0:
             return False
         contact = data.contact
-        hit = pairs_flat[contact.geom @ self._pair_stride]
+        hit = pairs[contact.geom @ self._pair_stride]
         return bool(hit.any()) and bool((hit & (contact.exclude == 0)).any())
 
     def _hand_contacts(self, pairs: np.ndarray) -> np.ndarray:
-        """Indices (ascending) of active contacts whose geom pair is True in `pairs` (see `_pair_table`)."""
+        """Indices (ascending) of active contacts whose geom pair is True in `pairs` (a `_pair_table`)."""
         if self.data.ncon == 0:
             return np.zeros(0, dtype=int)
         contact = self.data.contact
-        geom = contact.geom
-        return np.nonzero(pairs[geom[:, 0], geom[:, 1]] & (contact.exclude == 0))[0]
+        return np.nonzero(pairs[contact.geom @ self._pair_stride] & (contact.exclude == 0))[0]
 
     def _penetration(self) -> float:
         """Deepest penetration of the hand into the object or the table at the current pose (0 if none)."""
@@ -657,7 +655,7 @@ class GraspSimulator:
                 velocity = self._qvel[self._object_linear]
                 object_speed = math.sqrt(velocity @ velocity)
                 # an object knocked away (no hand contact) need not come to rest before the miss is clear
-                settled = object_speed < settings.object_rest_speed or not self._touches(self._hand_object_flat)
+                settled = object_speed < settings.object_rest_speed or not self._touches(self._hand_object_pairs)
                 if finger_speed < settings.rest_velocity and settled:
                     break
         state["close_steps"] = done
@@ -691,7 +689,7 @@ class GraspSimulator:
             self._mocap_pos[idx.target_mocap] = lift_start + (0.0, 0.0, settings.lift_height * s * s * (3 - 2 * s))
             self._step(lift_chunk, timing)
             self._check(start)
-            if not self._touches(self._hand_object_flat):
+            if not self._touches(self._hand_object_pairs):
                 snapshot("lifted")
                 return "object_dropped"
         hold_steps = int(np.ceil(settings.hold_time / model.opt.timestep))
@@ -700,7 +698,7 @@ class GraspSimulator:
             self._check(start)
         snapshot("lifted")
         mujoco.mj_forward(model, data)  # contacts of the final state
-        if not self._touches(self._hand_object_flat):
+        if not self._touches(self._hand_object_pairs):
             return "object_dropped"
         state["slip"] = float(np.linalg.norm(self._object_in_hand() - relative_before))
         if state["slip"] > settings.slip_threshold:
