@@ -9,7 +9,6 @@ both callers use this one.
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,7 +19,7 @@ import numpy as np
 from quatgrasp import RESULTS_VERSION
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.log import EvaluationLog, read_results_version
-from quatgrasp.experiment.summary import SUMMARY_FILE, results_version_of, summarize, write_summary
+from quatgrasp.experiment.summary import SUMMARY_FILE, read_summary, results_version_of, summarize, write_summary
 from quatgrasp.experiment.tasks import RimOutcome, RimTask
 
 LOG_FILE = "evaluations.mcap"
@@ -37,14 +36,9 @@ def run_results_version(folder: Path) -> int | None:
     """
     folder = Path(folder)
     versions: dict[str, int] = {}
-    summary_path = folder / SUMMARY_FILE
-    if summary_path.is_file():
-        try:
-            summary = json.loads(summary_path.read_text(encoding="utf-8"))
-        except (json.JSONDecodeError, UnicodeDecodeError) as error:
-            raise InputError(f"{summary_path}: not valid JSON ({error})") from None
-        if isinstance(summary, dict):
-            versions[SUMMARY_FILE] = results_version_of(summary, summary_path)
+    summary = read_summary(folder)
+    if isinstance(summary, dict):
+        versions[SUMMARY_FILE] = results_version_of(summary, folder / SUMMARY_FILE)
     for name in (LOG_FILE, LOG_FILE + RESUME_SUFFIX):
         version = read_results_version(folder / name)
         if version is not None:

@@ -125,6 +125,17 @@ def summarize(config_resolved: dict[str, Any], records: Sequence[dict[str, Any]]
     }
 
 
+def read_summary(run_dir: Path) -> dict[str, Any] | None:
+    """A run folder's `summary.json`, or None when the run has not written one yet; InputError if unreadable."""
+    path = Path(run_dir) / SUMMARY_FILE
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise InputError(f"{path}: not valid JSON ({error})") from None
+
+
 def write_summary(run_dir: Path, summary: dict[str, Any]) -> Path:
     """Write `run_dir/summary.json` atomically (a reader never sees half a file) and return its path."""
     target = Path(run_dir) / SUMMARY_FILE

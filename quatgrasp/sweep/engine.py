@@ -31,10 +31,11 @@ from quatgrasp.experiment.config import PATH_KEYS, config_digest
 from quatgrasp.experiment.log import read_evaluations, read_robustness
 from quatgrasp.experiment.run_state import LOG_FILE, RunSession, check_results_version, run_results_version
 from quatgrasp.experiment.runner import CONFIG_FILE, prepare
+from quatgrasp.experiment.summary import read_summary
 from quatgrasp.experiment.tasks import RimOutcome, RimTask, build_simulator, robustness_settings, run_rim_task
 from quatgrasp.resources import models_dir
 from quatgrasp.sweep.executors import Executor
-from quatgrasp.sweep.results import RunEntry, read_run_summary, write_atomic
+from quatgrasp.sweep.results import RunEntry, write_atomic
 from quatgrasp.sweep.spec import RunPlan, SweepSpec
 
 SWEEP_FILE = "sweep.yaml"
@@ -101,7 +102,7 @@ def ignore_interrupts() -> None:
 
 def is_finished(folder: Path) -> bool:
     """Whether a run folder holds a complete run (its summary says so and its log exists)."""
-    summary = read_run_summary(folder)
+    summary = read_summary(folder)
     return bool(summary and summary.get("complete")) and (folder / LOG_FILE).is_file()
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from quatgrasp.errors import InputError
+from quatgrasp.experiment.summary import read_summary
 
 SWEEP_SUMMARY_JSON = "summary.json"
 SWEEP_SUMMARY_CSV = "summary.csv"
@@ -37,17 +38,6 @@ class RunEntry:
     folder: Path
 
 
-def read_run_summary(folder: Path) -> dict[str, Any] | None:
-    """A run folder's `summary.json`, or None when the run has not written one yet."""
-    path = Path(folder) / "summary.json"
-    if not path.is_file():
-        return None
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as error:
-        raise InputError(f"{path}: not valid JSON ({error.msg})") from error
-
-
 def run_rows(run: RunEntry, summary: dict[str, Any] | None) -> list[dict[str, Any]]:
     """The rows of one run: one per rim point, or a single `not_run` row when it has no summary."""
     head = {"run": run.name, **run.matrix_values}
@@ -63,7 +53,7 @@ def run_rows(run: RunEntry, summary: dict[str, Any] | None) -> list[dict[str, An
 
 def collect_rows(runs: Iterable[RunEntry]) -> list[dict[str, Any]]:
     """Every row of every run, in run order then rim order."""
-    return [row for run in runs for row in run_rows(run, read_run_summary(run.folder))]
+    return [row for run in runs for row in run_rows(run, read_summary(run.folder))]
 
 
 @dataclass(frozen=True)
