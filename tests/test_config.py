@@ -58,7 +58,8 @@ def test_every_problem_is_reported_at_once_with_its_dotted_path(config_file: Pat
     assert "object.scale: must be > 0" in lines
     assert "gripper.approch: unknown key" in lines
     assert any(line.startswith("object.up_axis: must be one of") for line in lines)
-    assert any(re.fullmatch(r"optimizer\.options\.eta: must be .*\(0, 1\), got 2", line) for line in lines)
+    assert any(re.fullmatch(r"optimizer\.options\.eta: must be .*\(0, 1\), got 2 \(method bamsoo\)", line)
+               for line in lines)
     assert isinstance(caught.value, InputError)
 
 
@@ -83,9 +84,10 @@ def test_explicit_points_win_over_the_count(config_file: Path) -> None:
 
 
 def test_unknown_method_or_option_lists_the_known_ones(config_file: Path) -> None:
-    with pytest.raises(ConfigError, match="optimizer.method: unknown method 'bamso'; choose one of .*bamsoo"):
+    with pytest.raises(ConfigError, match=r"optimizer.method: unknown optimiser 'bamso' \(expected one of .*bamsoo"):
         load_config(config_file, ["optimizer.method=bamso"])
-    with pytest.raises(ConfigError, match="optimizer.options: unknown option.s. kapa for bamsoo; known: .*kappa"):
+    with pytest.raises(ConfigError,
+                       match=r"optimizer.options.kapa: unknown option 'kapa' \(expected one of .*kappa.*\(method bamsoo\)"):
         load_config(config_file, ["optimizer.options.kapa=3"])
 
 

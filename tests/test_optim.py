@@ -1,14 +1,18 @@
-"""maximize(): the contract every method keeps (budget, no repeats, callback, determinism, seeds, errors)."""
+"""The optimisers: the contract every method keeps (budget, no repeats, callback, determinism, seeds, errors),
+as `maximize` and as ask/tell objects, with batches and screening."""
+
+import dataclasses
 
 import numpy as np
 import pytest
 
 from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import canonicalize, quat_multiply, random_quaternions, rotation_angle
-from quatgrasp.optim import METHODS, default_options, maximize
+from quatgrasp.optim import (METHODS, SCREENED_PER_BUDGET, OptionError, create_optimizer, default_options,
+                             maximize)
 from quatgrasp.optim.bamsoo import confidence_width
 from quatgrasp.optim.gp import GaussianProcess
-from quatgrasp.optim.objective import seed_rotation
+from quatgrasp.optim import seed_rotation
 
 CENTRES = random_quaternions(3, 42)
 KAPPAS, HEIGHTS = np.array([10.0, 5.0, 20.0]), np.array([1.0, 0.8, 0.9])
@@ -24,6 +28,7 @@ CONFIGURATIONS = [
     ("direct", {}),
     ("direct", {"domain": "s3"}),
 ]
+PEERS = [("tpe", {}), ("cmaes", {}), ("cmaes", {"population": 4, "sigma": 0.2})]
 
 
 class Recorder:
@@ -38,7 +43,7 @@ class Recorder:
         return float(HEIGHTS @ np.exp(KAPPAS * (np.square(CENTRES @ q) - 1.0)))
 
 
-@pytest.mark.parametrize("method, options", CONFIGURATIONS)
+@pytest.mark.parametrize("method, options", CONFIGURATIONS + PEERS)
 def test_budget_respected_and_no_rotation_evaluated_twice(method, options):
     f = Recorder()
     seen = []
@@ -57,7 +62,7 @@ def test_budget_respected_and_no_rotation_evaluated_twice(method, options):
     assert result.method == method and set(options.items()) <= set(result.options.items())
 
 
-@pytest.mark.parametrize("method, options", CONFIGURATIONS[:3] + CONFIGURATIONS[4:])
+@pytest.mark.parametrize("method, options", CONFIGURATIONS[:3] + CONFIGURATIONS[4:] + PEERS)
 def test_deterministic_for_a_seed(method, options):
     first = maximize(Recorder(), method, budget=40, seed=5, **options)
     second = maximize(Recorder(), method, budget=40, seed=5, **options)
@@ -109,25 +114,161 @@ def test_slow_growing_fixed_depth_limit_still_spends_the_budget():
     assert max(e.cell.depth for e in result.history) >= 2  # h_max follows the shallowest leaf down
 
 
-def test_options_and_methods_are_checked():
+BAD_OPTIONS = {
+    "bamsoo": [("kernel", "matern"), ("eta", 1.5), ("kappa", "wide"), ("h_max", "log"), ("split", "thirds"),
+               ("jitter", 0.0), ("max_nodes_per_evaluation", 0), ("domain", "r4")],
+    "soo": [("split", "halves"), ("h_max", 0), ("domain", "so2")],
+    "random": [("domain", "r3")],
+    "direct": [("locally_biased", "yes"), ("domain", "s2")],
+    "tpe": [("startup_trials", 0), ("domain", "x")],
+    "cmaes": [("sigma", 0.0), ("sigma", 4.0), ("population", 1), ("domain", "x")],
+}
+
+
+@pytest.mark.parametrize("method, option, value",
+                         [(method, option, value) for method, bad in BAD_OPTIONS.items() for option, value in bad])
+def test_a_bad_option_is_named_with_its_method(method, option, value):
+    with pytest.raises(OptionError, match=rf"^{method} option {option}: ") as caught:
+        create_optimizer(method, budget=5, **{option: value})
+    assert caught.value.method == method and caught.value.option == option
+
+
+@pytest.mark.parametrize("method", sorted(BAD_OPTIONS))
+def test_every_method_accepts_the_domain_and_rejects_unknown_options(method):
+    assert set(BAD_OPTIONS) == set(METHODS)
+    assert default_options(method)["domain"] == "so3"
+    for domain in ("so3", "s3"):
+        assert len(maximize(Recorder(), method, budget=12, domain=domain).history) == 12
+    with pytest.raises(OptionError, match=rf"^{method} option kernal: unknown option 'kernal'"):
+        create_optimizer(method, budget=5, kernal="chart")
+
+
+def test_methods_budgets_and_seeds_are_checked():
     with pytest.raises(InputError, match="method.*'simplex'"):
         maximize(Recorder(), "simplex")
-    with pytest.raises(InputError, match="'kernal'"):
-        maximize(Recorder(), "bamsoo", kernal="chart")
-    with pytest.raises(InputError, match="kernel"):
-        maximize(Recorder(), "bamsoo", budget=5, kernel="matern")
-    with pytest.raises(InputError, match="eta"):
-        maximize(Recorder(), "bamsoo", budget=5, eta=1.5)
-    with pytest.raises(InputError, match="kappa"):
-        maximize(Recorder(), "bamsoo", budget=5, kappa="wide")
-    with pytest.raises(InputError, match="h_max"):
-        maximize(Recorder(), "soo", budget=5, h_max="log")
     with pytest.raises(InputError, match="budget"):
         maximize(Recorder(), "random", budget=0)
+    with pytest.raises(InputError, match="seed"):
+        maximize(Recorder(), "random", budget=3, seed=-1)
     with pytest.raises(InputError, match="objective"):
         maximize(lambda q: float("nan"), "soo", budget=5)
-    assert set(METHODS) == {"bamsoo", "soo", "random", "direct"}
-    assert default_options("bamsoo")["kernel"] == "quaternion" and default_options("bamsoo")["domain"] == "so3"
+    for method, spec in METHODS.items():
+        with pytest.raises(InputError, match=rf"budget: {method} holds at most {spec.max_budget} evaluations"):
+            create_optimizer(method, budget=spec.max_budget + 1)
+    assert default_options("bamsoo")["kernel"] == "quaternion"
+
+
+def test_a_method_whose_extra_is_missing_names_the_extra(monkeypatch: pytest.MonkeyPatch):
+    monkeypatch.setitem(METHODS, "tpe", dataclasses.replace(METHODS["tpe"], requires=("no_such_module_xyz",)))
+    with pytest.raises(InputError, match=r"'tpe' needs the optional 'peers' extra .*quatgrasp\[peers\]"):
+        create_optimizer("tpe", budget=5)
+
+
+@pytest.mark.parametrize("method, options", CONFIGURATIONS + PEERS)
+def test_an_ask_tell_loop_gives_the_history_of_maximize(method, options):
+    reference = maximize(Recorder(), method, budget=40, seed=2, **options)
+    optimizer, f = create_optimizer(method, budget=40, seed=2, **options), Recorder()
+    while proposals := optimizer.ask():
+        assert len(proposals) == 1
+        optimizer.tell(proposals[0], f(proposals[0].quaternion))
+    assert optimizer.ask() == [] and optimizer.best.value == reference.best_value
+    np.testing.assert_array_equal([e.quaternion for e in optimizer.history], [e.quaternion for e in reference.history])
+    assert [e.iteration for e in optimizer.history] == [e.iteration for e in reference.history]
+
+
+@pytest.mark.parametrize("method", ["bamsoo", "soo", "random", "direct", "tpe", "cmaes"])
+def test_ask_4_gives_four_distinct_rotations_not_evaluated_yet(method):
+    optimizer, f = create_optimizer(method, budget=30, seed=1), Recorder()
+    sizes, evaluated = [], np.zeros((0, 4))
+    while proposals := optimizer.ask(4):
+        sizes.append(len(proposals))
+        batch = np.array([p.quaternion for p in proposals])
+        closeness = np.abs(batch @ batch.T) - 2 * np.eye(len(batch))
+        assert closeness.max(initial=0) < 1 - 1e-12  # distinct within the batch, q and -q included
+        if len(evaluated):
+            assert np.abs(batch @ evaluated.T).max() < 1 - 1e-12  # and none evaluated before
+        assert all(abs(np.linalg.norm(q) - 1) < 1e-12 and np.allclose(q, canonicalize(q)) for q in batch)
+        with pytest.raises(RuntimeError, match="tell every proposal"):
+            optimizer.ask(4)
+        for proposal in proposals:
+            optimizer.tell(proposal, f(proposal.quaternion))
+        evaluated = np.concatenate([evaluated, batch])
+    assert sum(sizes) == 30 == optimizer.evaluations
+    # batches are full but where the method needs values first: a tree's root, the budget's end, or the end
+    # of a CMA-ES generation (7 candidates)
+    ends = np.cumsum(sizes)
+    partial = [end for size, end in zip(sizes, ends) if size < 4 and end != 30]
+    if method == "cmaes":
+        assert all(end % 7 == 0 for end in partial)
+    else:
+        assert len(partial) <= 1
+
+
+@pytest.mark.parametrize("method", ["bamsoo", "soo", "direct", "tpe", "cmaes"])
+def test_the_same_seed_and_batch_give_the_same_search(method):
+    first = maximize(Recorder(), method, budget=40, seed=4, batch=3)
+    second = maximize(Recorder(), method, budget=40, seed=4, batch=3)
+    np.testing.assert_array_equal([e.quaternion for e in first.history], [e.quaternion for e in second.history])
+    assert len(first.history) == 40
+
+
+def test_tell_checks_its_proposal():
+    optimizer = create_optimizer("random", budget=5, seed=0)
+    (proposal,) = optimizer.ask()
+    optimizer.tell(proposal, 1.0)
+    with pytest.raises(ValueError, match="not an outstanding proposal"):
+        optimizer.tell(proposal, 2.0)
+
+
+def half_blocked(q: np.ndarray) -> float | None:
+    """A screen rejecting rotations with x > 0, with a penalty that says how far in they are."""
+    return None if q[1] <= 0 else -2.0 - q[1]
+
+
+@pytest.mark.parametrize("method", ["bamsoo", "soo", "random", "direct", "tpe", "cmaes"])
+def test_screened_rotations_cost_no_budget_and_are_in_the_history(method):
+    f, seen = Recorder(), []
+    result = maximize(f, method, budget=30, seed=0, screen=half_blocked, callback=seen.append, batch=2)
+    screened = [e for e in result.history if e.screened]
+    simulated = [e for e in result.history if not e.screened]
+    assert len(simulated) == len(f.calls) == 30 and screened
+    assert all(e.quaternion[1] > 0 and e.value == half_blocked(e.quaternion) for e in screened)
+    assert all(q[1] <= 0 for q in f.calls)  # f never sees a screened rotation
+    assert sorted(e.iteration for e in result.history) == list(range(1, len(result.history) + 1))
+    assert seen == result.history
+    everything = np.array([e.quaternion for e in result.history])
+    closeness = np.abs(everything @ everything.T) - 2 * np.eye(len(everything))
+    assert closeness.max() < 1 - 1e-12  # nothing screened or evaluated twice
+
+
+def test_a_search_that_finds_nothing_free_stops_at_the_screen_limit():
+    optimizer = create_optimizer("random", budget=4, seed=0, screen=lambda q: -2.5)
+    assert optimizer.ask(2) == []
+    assert optimizer.evaluations == 0 and optimizer.screened == SCREENED_PER_BUDGET * 4
+    assert optimizer.screen_limit_reached and optimizer.best.value == -2.5
+
+
+def test_bamsoo_batch_decisions_come_from_the_gp_before_the_batch():
+    # batch 1 is the sequential algorithm; a batch of 4 decides four children on the same GP, so it differs
+    sequential = maximize(Recorder(), "bamsoo", budget=60, seed=0, batch=1)
+    batched = maximize(Recorder(), "bamsoo", budget=60, seed=0, batch=4)
+    assert len(batched.history) == 60
+    assert any(not np.array_equal(a.quaternion, b.quaternion) for a, b in zip(sequential.history, batched.history))
+
+
+def test_an_abandoned_direct_search_leaves_no_thread_behind():
+    import gc
+    import threading
+
+    before = threading.active_count()
+    optimizer = create_optimizer("direct", budget=50, seed=0)
+    for _ in range(3):
+        (proposal,) = optimizer.ask()
+        optimizer.tell(proposal, 0.0)
+    assert threading.active_count() == before + 1
+    del optimizer, proposal
+    gc.collect()
+    assert threading.active_count() == before
 
 
 def test_confidence_width_matches_the_formula():

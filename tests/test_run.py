@@ -64,13 +64,19 @@ def test_run_logs_every_evaluation_readable_by_the_plain_reader(goblet_config: P
                    for _, _, message in make_reader(stream).iter_messages(topics=[EVALUATION_TOPIC])]
     for rim_index in (0, 1):
         mine = [record for record in records if record["rim_index"] == rim_index]
-        assert [record["iteration"] for record in mine] == list(range(1, 21))
+        assert sorted(record["iteration"] for record in mine) == list(range(1, len(mine) + 1))
+        simulated = [record for record in mine if not record.get("screened")]
+        screened = [record for record in mine if record.get("screened")]
+        assert len(simulated) == 20  # the budget counts simulated grasps only
+        assert all(record["status"] == "collision_initially" and record["penetration"] > 0 for record in screened)
     assert all("contacts" in record and len(record["quaternion"]) == 4 for record in records)
     assert all(set(EVALUATION_SCHEMA["required"]) <= set(record) for record in records)
     assert all(set(GRASP_KEYS) <= set(record) for record in records)
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["complete"] is True
     assert [row["evaluations"] for row in summary["rim_points"]] == [20, 20]
+    assert [row["screened"] for row in summary["rim_points"]] == [
+        sum(1 for r in records if r["rim_index"] == index and r.get("screened")) for index in (0, 1)]
     for row in summary["rim_points"]:
         best = max((r for r in records if r["rim_index"] == row["rim_index"]), key=lambda r: r["objective"])
         assert row["best_objective"] == best["objective"] and row["best_quaternion"] == best["quaternion"]
@@ -119,7 +125,7 @@ def test_same_config_and_seed_give_the_same_records(goblet_config: Path, tmp_pat
         assert result.exit_code == 0, result.stderr
         folders.append(Path(result.stdout.splitlines()[-1]))
     first, second = (comparable(read_evaluations(folder / "evaluations.mcap")[0]) for folder in folders)
-    assert len(first) == 12 and first == second
+    assert sum(not record.get("screened") for record in first) == 12 and first == second
     assert folders[0] != folders[1]
 
 
@@ -197,9 +203,9 @@ def test_ctrl_c_closes_the_log_and_exits_130(goblet_config: Path, tmp_path: Path
 def test_resume_refuses_a_log_from_another_setup(goblet_config: Path, tmp_path: Path) -> None:
     result = invoke("run", str(goblet_config), "--out", str(tmp_path), "--jobs", "1")
     run_dir = Path(result.stdout.splitlines()[-1])
-    config_text = (run_dir / "config.yaml").read_text()
-    (run_dir / "config.yaml").write_text(config_text.replace("seed: 0\n  options", "seed: 5\n  options", 1))
-    assert "seed: 5" in (run_dir / "config.yaml").read_text()
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    config["optimizer"]["seed"] = 5
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(config))
     result = invoke("run", "--resume", str(run_dir), "--jobs", "1")
     assert result.exit_code == 2
     assert "cannot be resumed" in result.stderr
@@ -249,7 +255,7 @@ def test_resume_of_a_run_killed_after_its_last_study_completes_the_log(goblet_co
     run_dir = Path(result.stdout.splitlines()[-1])
     log_path = run_dir / "evaluations.mcap"
     records, studies = read_evaluations(log_path)[0], read_robustness(log_path)
-    assert len(records) == 12 and len(studies) == 2
+    assert sum(not record.get("screened") for record in records) == 12 and len(studies) == 2
     # killed after the last study was flushed, before the log was marked complete and summary.json written
     (run_dir / "summary.json").unlink()
     with EvaluationLog(log_path, yaml.safe_load((run_dir / "config.yaml").read_text())) as log:

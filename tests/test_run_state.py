@@ -11,7 +11,7 @@ from quatgrasp import RESULTS_VERSION
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.log import EvaluationLog, read_evaluations, read_robustness
 from quatgrasp.experiment.run_state import (LOG_FILE, RESUME_SUFFIX, RunSession, check_results_version, replay_of,
-                                            run_results_version)
+                                            run_results_version, simulated_count)
 from quatgrasp.experiment.tasks import RimOutcome
 
 BUDGET = 3
@@ -30,12 +30,24 @@ def study(rim_index: int, best_iteration: int) -> dict:
     return {"rim_index": rim_index, "best_iteration": best_iteration, "success_rate": 0.5}
 
 
-def test_replay_stops_at_the_first_gap_and_at_the_budget():
+def test_replay_stops_at_the_first_gap_and_keeps_screened_records_beyond_the_budget():
     logged = [record(0, 1), record(0, 2), record(0, 4), record(1, 2), record(2, 1), record(2, 2), record(2, 3),
-              record(2, 4)]
-    assert [r["iteration"] for r in replay_of(logged, 0, BUDGET)] == [1, 2]
-    assert replay_of(logged, 1, BUDGET) == ()
-    assert [r["iteration"] for r in replay_of(logged, 2, BUDGET)] == [1, 2, 3]
+              {**record(2, 4), "screened": True}, record(2, 6)]
+    assert [r["iteration"] for r in replay_of(logged, 0)] == [1, 2]
+    assert replay_of(logged, 1) == ()
+    assert [r["iteration"] for r in replay_of(logged, 2)] == [1, 2, 3, 4]
+    assert simulated_count(replay_of(logged, 2)) == BUDGET
+
+
+def test_a_search_ended_by_the_screen_limit_is_complete_with_fewer_simulated_grasps(tmp_path: Path):
+    session = RunSession(tmp_path, CONFIG, RIM_POINTS[:1])
+    screened = [{**record(0, i), "screened": True} for i in (1, 2)]
+    session.accept(RimOutcome(0, tuple(RIM_POINTS[0]), screened + [record(0, 3)], 0.1))
+    assert not session.complete  # one simulated grasp of three, and the screen limit not reached
+    session.accept(RimOutcome(0, tuple(RIM_POINTS[0]), screened + [record(0, 3)], 0.1, screen_limit_reached=True))
+    summary = session.finish()
+    assert summary["complete"] and summary["evaluations"] == 1 and summary["screened"] == 2
+    assert summary["rim_points"][0]["evaluations"] == 1 and summary["rim_points"][0]["screened"] == 2
 
 
 def test_a_resumed_session_keeps_only_finished_points_studies_and_completes_the_log(tmp_path: Path):

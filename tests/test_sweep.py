@@ -110,7 +110,7 @@ def test_several_bases_become_a_matrix_axis(tmp_path: Path):
     ("base: base.yaml\nmatrix: {optimizer.seed: [1, 1]}\n", "matrix.optimizer.seed: two values share"),
     ("base: nowhere.yaml\nmatrix: {optimizer.seed: [1]}\n", "base: config file not found: nowhere.yaml"),
     ("base: base.yaml\nmatrix: {optimizer.seed: [0]}\nrepeat: 2\n", "unknown key 'repeat'"),
-    ("base: base.yaml\nmatrix: {optimizer.method: [random, annealing]}\n", "unknown method 'annealing'"),
+    ("base: base.yaml\nmatrix: {optimizer.method: [random, annealing]}\n", "unknown optimiser 'annealing'"),
     ("base: base.yaml\nmatrix: [optimizer.seed]\n", "matrix: is empty"),
     ("base: base.yaml\nmatrix: {gripper.approach: [0.0, 0]}\n", "same resolved config"),
     ("base: [base.yaml\n", "invalid YAML"),
@@ -226,9 +226,11 @@ def test_local_sweep_writes_run_folders_summary_junit_and_skips_finished_runs(tm
     assert len(folders) == 2
     for folder in folders:
         records, complete = read_evaluations(folder / "evaluations.mcap")
-        assert complete and len(records) == 8                               # 2 rim points x budget 4
+        simulated = [record for record in records if not record.get("screened")]
+        assert complete and len(simulated) == 8                             # 2 rim points x budget 4
         logged = sorted((record["rim_index"], record["iteration"]) for record in records)
-        assert logged == [(rim, iteration) for rim in (0, 1) for iteration in range(1, 5)]
+        per_rim = {rim: sum(1 for index, _ in logged if index == rim) for rim in (0, 1)}
+        assert logged == [(rim, iteration) for rim in (0, 1) for iteration in range(1, per_rim[rim] + 1)]
         run_summary = json.loads((folder / "summary.json").read_text())
         assert run_summary["complete"] is True
         # each rim point's best grasp was re-simulated under perturbation, logged and summarised
@@ -308,7 +310,7 @@ def test_killed_sweep_rerun_finishes_without_repeating_completed_runs(tmp_path: 
     budgets = {run.name: run.config.optimizer.budget for run in load_sweep(sweep).runs}
     for name, budget in budgets.items():
         records, complete = read_evaluations(out / "tiny" / name / "evaluations.mcap")
-        assert complete and len(records) == 2 * budget
+        assert complete and sum(not record.get("screened") for record in records) == 2 * budget
         iterations = np.array(sorted((r["rim_index"], r["iteration"]) for r in records))
         assert len(np.unique(iterations, axis=0)) == len(records)             # nothing logged twice
 
@@ -350,7 +352,7 @@ def test_a_sweep_resuming_fully_salvaged_runs_completes_their_logs(tmp_path: Pat
     (folder,) = _run_folders(tmp_path / "out" / "tiny")
     log_path = folder / "evaluations.mcap"
     records, studies = read_evaluations(log_path)[0], read_robustness(log_path)
-    assert len(records) == 6 and len(studies) == 2
+    assert sum(not record.get("screened") for record in records) == 6 and len(studies) == 2
 
     _killed_log(folder, records, studies)        # killed after the last study: nothing is left to do
     result = invoke("sweep", sweep, "--out", tmp_path / "out", "--jobs", "1")

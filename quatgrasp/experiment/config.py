@@ -96,44 +96,57 @@ class GripperConfig(_Section):
 
 
 class OptimizerConfig(_Section):
-    """The search: method, budget (real evaluations per rim point), seed and the method's options.
+    """The search: method, budget (simulated grasps per rim point), seed, screening, batch size and options.
 
-    `options` are those of `quatgrasp.optim.maximize` for the method (`domain`, `split`, `kernel`, `eta`,
-    `h_max`, ...); they are checked by a one-evaluation dry run of the optimiser and stored with the
-    method's defaults filled in, so the resolved config pins every setting.
+    `options` are the method's (`domain`, `split`, `kernel`, `eta`, `h_max`, ...; see `quatgrasp.optim`),
+    validated by the method's options type and stored with its defaults filled in, so the resolved config
+    pins every setting. `screen` answers orientations whose open hand already collides without simulating
+    or spending budget; `batch` is how many orientations the optimiser proposes at a time.
     """
 
     method: str = "bamsoo"
     budget: int = Field(300, gt=0)
     seed: int = Field(0, ge=0)
+    screen: bool = True
+    batch: int = Field(1, ge=1, le=1024)
     options: dict[str, Any] = Field(default_factory=dict, validate_default=True)
 
     @field_validator("method")
     @classmethod
     def _known_method(cls, method: str) -> str:
-        from quatgrasp.optim import METHODS
+        from quatgrasp.optim import method_spec
 
-        if method not in METHODS:
-            raise ValueError(f"unknown method '{method}'; choose one of {', '.join(sorted(METHODS))}")
+        try:
+            method_spec(method)
+        except InputError as error:
+            raise ValueError(str(error).removeprefix("method: ")) from None
         return method
+
+    @field_validator("budget")
+    @classmethod
+    def _budget_the_method_holds(cls, budget: int, info: ValidationInfo) -> int:
+        from quatgrasp.optim import check_budget
+
+        method = info.data.get("method")
+        if method is not None:
+            try:
+                check_budget(method, budget)
+            except InputError as error:
+                raise ValueError(str(error).removeprefix("budget: ")) from None
+        return budget
 
     @field_validator("options")
     @classmethod
     def _options_of_the_method(cls, options: dict[str, Any], info: ValidationInfo) -> dict[str, Any]:
-        from quatgrasp.optim import default_options, maximize
+        from quatgrasp.optim import OptionError, build_options
 
         method = info.data.get("method")
         if method is None:
             return options
-        defaults = default_options(method)
-        unknown = sorted(set(options) - set(defaults))
-        if unknown:
-            raise ValueError(f"unknown option(s) {', '.join(unknown)} for {method}; known: {', '.join(defaults)}")
         try:
-            maximize(lambda q: 0.0, method=method, budget=1, seed=0, **options)
-        except (InputError, TypeError, ValueError) as error:
-            raise ValueError(str(error)) from None
-        return {**defaults, **options}
+            return dataclasses.asdict(build_options(method, options))
+        except OptionError as error:
+            raise ValueError(f"{error.option}: {error.detail} (method {method})") from None
 
 
 class RobustnessConfig(_Section):

@@ -25,7 +25,7 @@ from quatgrasp.experiment.tasks import RimOutcome, RimTask
 LOG_FILE = "evaluations.mcap"
 RESUME_SUFFIX = ".resuming"
 
-__all__ = ["LOG_FILE", "RESUME_SUFFIX", "RunSession", "check_results_version", "replay_of", "run_results_version"]
+__all__ = ["LOG_FILE", "RESUME_SUFFIX", "RunSession", "check_results_version", "replay_of", "simulated_count", "run_results_version"]
 
 
 def run_results_version(folder: Path) -> int | None:
@@ -61,11 +61,17 @@ def check_results_version(folder: Path, remedy: str) -> None:
                          f"version {RESULTS_VERSION} (its evaluations differ); {remedy}")
 
 
-def replay_of(records: Sequence[dict[str, Any]], rim_index: int, budget: int) -> tuple[dict[str, Any], ...]:
-    """The logged records of one rim point usable for replay: iterations 1, 2, ... without a gap."""
+def simulated_count(records: Sequence[dict[str, Any]]) -> int:
+    """How many of `records` are simulated grasps (what the budget counts), screened ones left out."""
+    return sum(1 for record in records if not record.get("screened"))
+
+
+def replay_of(records: Sequence[dict[str, Any]], rim_index: int) -> tuple[dict[str, Any], ...]:
+    """The logged records of one rim point usable for replay: iterations 1, 2, ... without a gap (screened
+    orientations included, so there can be more than the budget)."""
     by_iteration = {record["iteration"]: record for record in records if record["rim_index"] == rim_index}
     replay = []
-    while len(replay) < budget and len(replay) + 1 in by_iteration:
+    while len(replay) + 1 in by_iteration:
         replay.append(by_iteration[len(replay) + 1])
     return tuple(replay)
 
@@ -87,10 +93,10 @@ class RunSession:
         self.resuming = resuming
         self.budget = int(resolved["optimizer"]["budget"])
         indices = range(len(rim_points))
-        self.replay = {index: replay_of(salvaged, index, self.budget) for index in indices}
+        self.replay = {index: replay_of(salvaged, index) for index in indices}
         logged_studies = {int(study["rim_index"]): study for study in salvaged_robustness}
         self.studies = {index: logged_studies[index] for index in indices
-                        if index in logged_studies and len(self.replay[index]) == self.budget}
+                        if index in logged_studies and simulated_count(self.replay[index]) == self.budget}
         self.new_records: dict[int, list[dict[str, Any]]] = {index: [] for index in indices}
         self.outcomes: dict[int, RimOutcome] = {}
         self._log: EvaluationLog | None = None
@@ -113,9 +119,9 @@ class RunSession:
 
     @property
     def complete(self) -> bool:
-        """Whether every rim point has its outcome and its whole budget in the log."""
-        return self.done and all(len(self.replay[index]) + len(self.new_records[index]) == self.budget
-                                 for index in self.replay)
+        """Whether every rim point's search ran to its end (budget spent, or screen limit reached)."""
+        return self.done and all(simulated_count(outcome.records) == self.budget or outcome.screen_limit_reached
+                                 for outcome in self.outcomes.values())
 
     def tasks(self) -> list[RimTask]:
         """One task per rim point, with its records to replay and its kept robustness study."""
@@ -143,8 +149,10 @@ class RunSession:
         """Log a finished rim point's records not logged yet, then finish it."""
         self.open()
         index = outcome.rim_index
-        for record in outcome.records[len(self.replay[index]) + len(self.new_records[index]):]:
-            self.log_record(record)
+        logged = {record["iteration"] for record in self.replay[index] + tuple(self.new_records[index])}
+        for record in outcome.records:
+            if record["iteration"] not in logged:
+                self.log_record(record)
         self.finish_rim(outcome)
 
     def finish_rim(self, outcome: RimOutcome) -> None:

@@ -68,10 +68,15 @@ def robustness_summary(record: dict[str, Any] | None) -> dict[str, Any] | None:
 
 
 def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequence[dict[str, Any]],
-                        wall_time_s: float, robustness: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The summary of one rim point's evaluations: best (earliest on ties), first success, and the best
-    grasp's robustness study (None when disabled, not yet run, or run on another grasp than the best)."""
+                        wall_time_s: float, robustness: dict[str, Any] | None = None,
+                        budget: int | None = None) -> dict[str, Any]:
+    """The summary of one rim point's evaluations: best (earliest on ties), first success, simulated and
+    screened counts (and whether the screen limit ended the search), and the best grasp's robustness study
+    (None when disabled, not yet run, or run on another grasp than the best)."""
+    from quatgrasp.optim import SCREENED_PER_BUDGET
+
     ordered = sorted(records, key=lambda record: record["iteration"])
+    screened = sum(1 for record in ordered if record.get("screened"))
     best = best_record(ordered)
     if robustness is not None and (best is None or robustness.get("best_iteration") != best["iteration"]):
         robustness = None
@@ -84,7 +89,9 @@ def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequenc
         "best_epsilon": best["epsilon"] if best else None,
         "status": best["status"] if best else None,
         "best_iteration": best["iteration"] if best else None,
-        "evaluations": len(ordered),
+        "evaluations": len(ordered) - screened,
+        "screened": screened,
+        "screen_limit_reached": budget is not None and screened >= SCREENED_PER_BUDGET * budget,
         "first_success": first_success,
         "wall_time_s": float(wall_time_s),
         "best_grasp": {key: best.get(key) for key in GRASP_KEYS} if best else None,
@@ -116,9 +123,11 @@ def summarize(config_resolved: dict[str, Any], records: Sequence[dict[str, Any]]
         "seed": optimizer["seed"],
         "results_version": RESULTS_VERSION,
         "complete": bool(complete),
-        "evaluations": len(records),
+        "evaluations": sum(1 for record in records if not record.get("screened")),
+        "screened": sum(1 for record in records if record.get("screened")),
         "wall_time_s": float(sum(wall_times) if elapsed_s is None else elapsed_s),
-        "rim_points": [summarize_rim_point(index, point, by_rim[index], wall_times[index], robustness.get(index))
+        "rim_points": [summarize_rim_point(index, point, by_rim[index], wall_times[index], robustness.get(index),
+                                           budget=int(optimizer["budget"]))
                        for index, point in enumerate(rim_points)],
         "versions": _versions(),
         "git": git_hash(),

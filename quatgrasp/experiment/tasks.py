@@ -1,9 +1,10 @@
 """The unit of work of a run: one rim point's whole search, picklable so processes and Dask can run it.
 
-`run_rim_task` builds the object, the gripper and the simulator once, then lets the optimiser ask for
-orientations. Evaluations already in the log (`replay`) are answered from the log instead of being
-simulated again, after checking that the optimiser asks for exactly the logged quaternion: the optimiser is
-deterministic, so a resumed search retraces the interrupted one and then continues where it stopped.
+`run_rim_task` builds the object, the gripper and the simulator once, then asks the optimiser for
+orientations and tells it their values. Evaluations already in the log (`replay`) are told from the log
+instead of being simulated again, after checking that the optimiser asks for exactly the logged quaternion:
+the optimiser is deterministic, so a fresh one told the logged values retraces the interrupted search and
+then continues where it stopped.
 After the search the best grasp is re-simulated under perturbation (config `robustness`), unless the log
 already holds that study for the same grasp and settings.
 """
@@ -40,14 +41,16 @@ class RimTask:
 
 @dataclass
 class RimOutcome:
-    """What a rim task produced: every record in iteration order (replayed ones first), the search's wall
-    time, and the best grasp's robustness record (None when disabled)."""
+    """What a rim task produced: every record (screened ones included) in the order the optimiser recorded
+    them, the search's wall time, the best grasp's robustness record (None when disabled), and whether the
+    screen limit ended the search before its budget was spent."""
 
     rim_index: int
     rim_point: tuple[float, ...]
     records: list[dict[str, Any]] = field(default_factory=list)
     wall_time_s: float = 0.0
     robustness: dict[str, Any] | None = None
+    screen_limit_reached: bool = False
 
 
 def build_object(config: dict[str, Any]):
@@ -90,57 +93,95 @@ def evaluation_record(rim_index: int, rim_point: Sequence[float], iteration: int
         "iteration": iteration,
         "quaternion": [float(value) for value in quaternion],
         "angles": [float(value) for value in to_hyperspherical(np.asarray(quaternion, dtype=float))],
-        "cell": None if cell is None else {"depth": int(cell.depth),
-                                           "lower": [float(value) for value in cell.lower],
-                                           "upper": [float(value) for value in cell.upper]},
+        "cell": cell_record(cell),
         **result,
     }
+
+
+def cell_record(cell) -> dict[str, Any] | None:
+    """A tree cell as logged: depth and chart bounds (None for methods without cells)."""
+    if cell is None:
+        return None
+    return {"depth": int(cell.depth), "lower": [float(value) for value in cell.lower],
+            "upper": [float(value) for value in cell.upper]}
 
 
 def run_rim_task(task: RimTask, emit: Callable[[dict[str, Any]], None] | None = None,
                  simulator=None) -> RimOutcome:
     """Search one rim point to the config's budget; `emit` gets each new (not replayed) record at once.
 
-    `simulator` may be passed to reuse one already built for this config (same process).
+    The optimiser asks for `optimizer.batch` orientations at a time; each is answered from the log when the
+    log holds its iteration (after checking it is the same orientation), else simulated. With
+    `optimizer.screen`, an orientation whose open hand already collides is answered by the simulator's
+    precheck and logged with `screened: true`, without spending budget. `simulator` may be passed to reuse
+    one already built for this config (same process).
     """
-    from quatgrasp.optim import maximize
+    from quatgrasp.optim import create_optimizer
 
     started = time.perf_counter()
     config = task.config
     simulator = simulator if simulator is not None else build_simulator(config)
     rim_point = np.asarray(task.rim_point, dtype=float)
-    replay = sorted(task.replay, key=lambda record: record["iteration"])
+    logged = {record["iteration"]: record for record in task.replay}
     outcome = RimOutcome(task.rim_index, tuple(task.rim_point))
-    pending: dict[str, Any] = {}
+    settings = config["optimizer"]
 
-    def objective(quaternion: np.ndarray) -> float:
-        index = len(outcome.records)
-        if index < len(replay):
-            logged = replay[index]
-            if logged["quaternion"] != [float(value) for value in quaternion]:
-                raise ReplayMismatchError(
-                    f"resume: rim point {task.rim_index} iteration {index + 1}: the optimiser asks for "
-                    f"{quaternion.tolist()} but the log holds {logged['quaternion']}; the log was written "
-                    f"with another config or quatgrasp version and cannot be resumed")
-            pending["record"] = logged
-            return float(logged["objective"])
-        result = simulator.evaluate(rim_point, quaternion).to_dict()
-        pending["quaternion"], pending["result"] = np.array(quaternion), result
-        return float(result["objective"])
+    def replayed(iteration: int, quaternion: np.ndarray, screened: bool) -> dict[str, Any] | None:
+        record = logged.get(iteration)
+        if record is None:
+            return None
+        if record["quaternion"] != [float(value) for value in quaternion] or bool(record.get("screened")) != screened:
+            kind = "screened" if screened else "simulated"
+            raise ReplayMismatchError(
+                f"resume: run '{config['name']}' rim point {task.rim_index} iteration {iteration}: the optimiser "
+                f"asks for {quaternion.tolist()} ({kind}) but the log holds {record['quaternion']}; the log was "
+                f"written with another config or quatgrasp version and cannot be resumed")
+        return record
 
-    def on_evaluation(evaluation) -> None:
-        if "record" in pending:
-            outcome.records.append(pending.pop("record"))
-            return
-        record = evaluation_record(task.rim_index, rim_point, evaluation.iteration, pending.pop("quaternion"),
-                                   evaluation.cell, pending.pop("result"))
+    def keep(record: dict[str, Any], new: bool) -> None:
         outcome.records.append(record)
-        if emit is not None:
+        if new and emit is not None:
             emit(record)
 
-    optimizer = config["optimizer"]
-    maximize(objective, method=optimizer["method"], budget=optimizer["budget"], seed=optimizer["seed"],
-             callback=on_evaluation, **optimizer["options"])
+    screened_records: dict[int, dict[str, Any]] = {}
+
+    def screen(quaternion: np.ndarray) -> float | None:
+        iteration = optimizer.state.next_iteration
+        record = logged.get(iteration)
+        if record is not None:  # the log decides: a logged simulated grasp was free, a screened one was not
+            if not record.get("screened"):
+                return None
+            return float(replayed(iteration, quaternion, screened=True)["objective"])
+        check = simulator.precheck(rim_point, quaternion)
+        if check.free:
+            return None
+        screened_records[iteration] = {**evaluation_record(task.rim_index, rim_point, iteration, quaternion, None,
+                                                           check.result.to_dict()), "screened": True}
+        return float(check.result.objective)
+
+    def on_record(evaluation) -> None:
+        if evaluation.screened:
+            record = screened_records.pop(evaluation.iteration, None)
+            if record is None:
+                keep(logged[evaluation.iteration], new=False)
+            else:
+                record["cell"] = cell_record(evaluation.cell)
+                keep(record, new=True)
+
+    optimizer = create_optimizer(settings["method"], budget=settings["budget"], seed=settings["seed"],
+                                 screen=screen if settings["screen"] else None, callback=on_record,
+                                 **settings["options"])
+    while proposals := optimizer.ask(settings["batch"]):
+        for proposal in proposals:
+            record = replayed(proposal.iteration, proposal.quaternion, screened=False)
+            new = record is None
+            if new:
+                result = simulator.evaluate(rim_point, proposal.quaternion).to_dict()
+                record = evaluation_record(task.rim_index, rim_point, proposal.iteration, proposal.quaternion,
+                                           proposal.cell, result)
+            optimizer.tell(proposal, float(record["objective"]))
+            keep(record, new)
+    outcome.screen_limit_reached = optimizer.screen_limit_reached
     outcome.wall_time_s = time.perf_counter() - started
     outcome.robustness = robustness_record(config, task.rim_index, rim_point, outcome.records, simulator,
                                            logged=task.robustness)

@@ -156,3 +156,28 @@ def rotate_vectors(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     w, u = q[..., :1], q[..., 1:]
     uv = np.cross(u, v)
     return v + 2.0 * w * uv + 2.0 * np.cross(u, uv)
+
+
+def from_rotation_vector(v: np.ndarray) -> np.ndarray:
+    """Rotation vectors v (..., 3) (axis times angle, radians) -> unit quaternions exp(v / 2) (..., 4).
+
+    Uses sin(a/2)/a as its series near a = 0, so tiny rotations keep full precision.
+    """
+    v = _as_float(v)
+    angle = np.linalg.norm(v, axis=-1, keepdims=True)
+    half = 0.5 * angle
+    small = angle < 1e-6
+    scale = np.where(small, 0.5 - angle**2 / 48.0, np.sin(half) / np.where(small, 1.0, angle))
+    return np.concatenate([np.cos(half), scale * v], axis=-1)
+
+
+def from_uniform_cube(u: np.ndarray) -> np.ndarray:
+    """Points of the unit cube u (..., 3) -> unit quaternions (..., 4), mapping uniform u to uniform rotations.
+
+    Shoemake's subgroup algorithm (Graphics Gems III, 1992): q = (sqrt(1-u1) sin 2pi u2, sqrt(1-u1) cos 2pi u2,
+    sqrt(u1) sin 2pi u3, sqrt(u1) cos 2pi u3), here reordered w-first.
+    """
+    u = _as_float(u)
+    a, b = np.sqrt(1.0 - u[..., 0]), np.sqrt(u[..., 0])
+    t2, t3 = 2.0 * np.pi * u[..., 1], 2.0 * np.pi * u[..., 2]
+    return np.stack([b * np.cos(t3), a * np.sin(t2), a * np.cos(t2), b * np.sin(t3)], axis=-1)

@@ -3,24 +3,27 @@
 Each new child gets N += 1 (N counts every node value assigned). If its UCB mu + B_N sigma reaches the best
 real value f+, f is evaluated there and the GP updated; otherwise the child keeps its LCB mu - B_N sigma as
 a value without an evaluation. B_N = sqrt(2 log(pi^2 N^2 / (6 eta))). The middle child of a 3-way split
-inherits a real parent value (never an LCB as if it were real); a child whose rotation was already
-evaluated (antipodes in the s3 domain) takes that value. If `max_nodes_per_evaluation` nodes pass without
-a real evaluation, the next expansion evaluates its best-UCB child, so the tree cannot grow without
-evaluating. The GP prediction is vectorised over all children of a split (and redone after an evaluation).
+inherits a real parent value (never an LCB as if it were real); a child whose rotation already has a value
+(antipodes in the s3 domain) takes that value. If `max_nodes_per_evaluation` nodes pass without a real
+evaluation, the next expansion evaluates its best-UCB child, so the tree cannot grow without evaluating.
+The GP prediction is vectorised over all children of a split (and redone after each value arrives).
+
+A batch is the children that pass the UCB test in one or more sweeps, decided with the GP and f+ as they
+were before the batch; each child's value enters the GP when the batch is told.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from dataclasses import dataclass
 
 import numpy as np
 
-from quatgrasp.errors import InputError
 from quatgrasp.geometry.cells import center_child_index
-from quatgrasp.optim.gp import GaussianProcess
-from quatgrasp.optim.objective import Objective
-from quatgrasp.optim.tree import Node, check_split, optimistic_search
+from quatgrasp.optim.gp import KERNELS, GaussianProcess
+from quatgrasp.optim.registry import SpaceOptions, is_number, is_positive_int, register
+from quatgrasp.optim.state import SearchState
+from quatgrasp.optim.tree import Expansion, Node, PartitionTree, check_tree_options, optimistic_search
 
 
 def confidence_width(nodes: int, eta: float) -> float:
@@ -28,60 +31,86 @@ def confidence_width(nodes: int, eta: float) -> float:
     return math.sqrt(2.0 * math.log(math.pi**2 * nodes**2 / (6.0 * eta)))
 
 
-def run_bamsoo(
-    objective: Objective,
-    domain: str = "so3",
-    split: str = "longest",
-    kernel: str = "quaternion",
-    eta: float = 0.05,
-    h_max: str | int = "sqrt",
-    kappa: float = 10.0,
-    jitter: float = 1e-9,
-    max_nodes_per_evaluation: int = 200,
-) -> None:
-    """BaMSOO on the chart partition with a GP on `kernel`; stops when the objective's budget is spent."""
-    check_split(split)
-    if not (isinstance(eta, (int, float)) and not isinstance(eta, bool) and 0 < eta < 1):
-        raise InputError(f"eta: must be a number in (0, 1), got {eta!r}")
-    if not (isinstance(max_nodes_per_evaluation, int) and max_nodes_per_evaluation > 0):
-        raise InputError(f"max_nodes_per_evaluation: expected a positive integer, got {max_nodes_per_evaluation!r}")
-    gp = GaussianProcess(kernel, kappa=kappa, jitter=jitter, capacity=objective.budget)
-    center = center_child_index(split)
+@dataclass(frozen=True)
+class BamsooOptions(SpaceOptions):
+    """The partition (`split`, `h_max`), the GP (`kernel`, `kappa`, `jitter`), the confidence `eta` and the
+    guard against trees that grow without evaluating."""
+
+    split: str = "longest"
+    kernel: str = "quaternion"
+    eta: float = 0.05
+    h_max: str | int = "sqrt"
+    kappa: float = 10.0
+    jitter: float = 1e-9
+    max_nodes_per_evaluation: int = 200
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_tree_options(self.split, self.h_max)
+        if self.kernel not in KERNELS:
+            raise ValueError(f"kernel: unknown kernel '{self.kernel}' (expected one of {', '.join(KERNELS)})")
+        if not (is_number(self.eta) and 0 < self.eta < 1):
+            raise ValueError(f"eta: must be a number in (0, 1), got {self.eta!r}")
+        if not (is_number(self.kappa) and self.kappa > 0):
+            raise ValueError(f"kappa: must be a positive number, got {self.kappa!r}")
+        if not (is_number(self.jitter) and 0 < self.jitter < 1):
+            raise ValueError(f"jitter: must be a number in (0, 1), got {self.jitter!r}")
+        if not is_positive_int(self.max_nodes_per_evaluation):
+            raise ValueError(f"max_nodes_per_evaluation: expected a positive integer, "
+                             f"got {self.max_nodes_per_evaluation!r}")
+
+
+@register("bamsoo", BamsooOptions, max_budget=20_000,
+          batch="the children that pass the UCB test in one or more sweeps, decided before the batch")
+def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expansion:
+    """BaMSOO on the chart partition with a GP on `kernel`; ends when the budget is spent."""
+    gp = GaussianProcess(options.kernel, kappa=options.kappa, jitter=options.jitter, capacity=state.budget)
+    center = center_child_index(options.split)
     counts = {"nodes": 1, "since_evaluation": 0}  # the root is node 1
 
-    def expand(parent: Node) -> Iterator[Node]:
-        cells = parent.cell.split(split)
+    def expand(tree: PartitionTree, parent: Node) -> Expansion:
+        cells = parent.cell.split(options.split)
         chart = np.stack([cell.quaternion for cell in cells])
-        world = objective.world_many(chart)
+        world = state.world_many(chart)
         inherited = center if center is not None and parent.real else None
-        known = objective.lookup_many(world)
-        force = counts["since_evaluation"] >= max_nodes_per_evaluation
-        mean, std = {}, {}
+        known = state.lookup_many(world)
+        force = counts["since_evaluation"] >= options.max_nodes_per_evaluation
+        mean: dict[int, float] = {}
+        std: dict[int, float] = {}
         for index, cell in enumerate(cells):
             counts["nodes"] += 1
             counts["since_evaluation"] += 1
             if index == inherited:
-                yield Node(cell, parent.value, True)
+                tree.push(Node(cell, parent.value, True))
                 continue
             if known[index] is not None:
-                yield Node(cell, known[index], True)
+                known[index].then(lambda value, cell=cell: tree.push(Node(cell, value, True)))
                 continue
             remaining = [i for i in range(index, len(cells)) if i != inherited and known[i] is None]
             if index not in mean:
                 predicted_mean, predicted_std = gp.predict(chart[remaining])
                 mean, std = dict(zip(remaining, predicted_mean)), dict(zip(remaining, predicted_std))
-            width = confidence_width(counts["nodes"], eta)
+            width = confidence_width(counts["nodes"], options.eta)
             forced = force and index == max(remaining, key=lambda i: mean[i] + width * std[i])
-            if forced or mean[index] + width * std[index] >= objective.best_value:
-                value = objective.evaluate_new(world[index], cell)
-                gp.add(chart[index], value)
+            if forced or mean[index] + width * std[index] >= state.best_value:
+                ticket = state.request(world[index], cell)
+
+                def arrived(value: float, cell=cell, point=chart[index]) -> None:
+                    gp.add(point, value)
+                    tree.push(Node(cell, value, True))
+
+                ticket.then(arrived)
                 counts["since_evaluation"] = 0
                 force = False
-                mean, std = {}, {}
-                # a later sibling may be this rotation's antipode (the s3 domain's first split)
-                known[index + 1:] = objective.lookup_many(world[index + 1:])
-                yield Node(cell, value, True)
+                if state.full:
+                    yield
+                if ticket.resolved:  # the GP has changed: predict again, and look later siblings up again
+                    mean, std = {}, {}
+                    # a later sibling may be this rotation's antipode (the s3 domain's first split)
+                    known[index + 1:] = state.lookup_many(world[index + 1:])
+                else:  # pending in a batch: a later sibling may be its antipode
+                    known[index + 1:] = state.lookup_many(world[index + 1:])
             else:
-                yield Node(cell, mean[index] - width * std[index], False)
+                tree.push(Node(cell, mean[index] - width * std[index], False))
 
-    optimistic_search(objective, domain, h_max, expand)
+    yield from optimistic_search(state, options.domain, options.h_max, expand)

@@ -42,10 +42,12 @@ def _solve_lower(L: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 class GaussianProcess:
-    """GP regression on at most `capacity` points; `add` one observation, `predict` many at once."""
+    """GP regression; `add` one observation, `predict` many at once. `capacity` sizes the buffers, which
+    grow when more points arrive."""
 
     def __init__(self, kernel: str = "quaternion", kappa: float = 10.0, jitter: float = 1e-9,
                  capacity: int = 300) -> None:
+        capacity = max(int(capacity), 1)
         if kernel not in KERNELS:
             raise InputError(f"kernel: unknown kernel '{kernel}' (expected one of {', '.join(KERNELS)})")
         if not (_is_number(kappa) and kappa > 0):
@@ -81,7 +83,7 @@ class GaussianProcess:
         x = self.features(np.asarray(quaternion, dtype=float)[None, :])
         t = self.size
         if t == self._values.size:
-            raise RuntimeError("GaussianProcess is full: raise its capacity")
+            self._grow()
         L = np.zeros((t + 1, t + 1), order="F")
         L[:t, :t] = self._cholesky
         row = _solve_lower(self._cholesky, self._covariance(self._points[:t], x)[:, 0]) if t else np.zeros(0)
@@ -97,6 +99,13 @@ class GaussianProcess:
         self._mean = float(values.mean())
         spread = float(values.std())
         self._scale = spread if spread > 0 else 1.0
+
+    def _grow(self) -> None:
+        """Double the point buffers (screened values can outnumber the budget that sized them)."""
+        self._points = np.concatenate([self._points, np.empty_like(self._points)])
+        for name in ("_values", "_whitened_values", "_whitened_ones"):
+            buffer = getattr(self, name)
+            setattr(self, name, np.concatenate([buffer, np.empty_like(buffer)]))
 
     def predict(self, quaternions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean and standard deviation (in f's units) at chart quaternions (m, 4)."""

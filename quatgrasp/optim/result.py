@@ -1,4 +1,4 @@
-"""What an optimiser returns: every real evaluation in order, and the best one."""
+"""What an optimiser hands out and keeps: proposals, evaluations in order, and the outcome of a search."""
 
 from __future__ import annotations
 
@@ -10,14 +10,26 @@ import numpy as np
 from quatgrasp.geometry.cells import Cell
 
 
+@dataclass(frozen=True, eq=False)
+class Proposal:
+    """A rotation to evaluate: canonical unit quaternion (w, x, y, z), its cell (tree methods) or None, and
+    the 1-based iteration its evaluation will have in the history."""
+
+    quaternion: np.ndarray
+    cell: Cell | None
+    iteration: int
+
+
 @dataclass(frozen=True)
 class Evaluation:
-    """One real call of the objective: its 1-based index, the rotation, the value, and its cell if any."""
+    """One value of the objective: its 1-based iteration, the rotation, the value, its cell if any, and
+    whether it came from the screen (no simulation, no budget) rather than a real evaluation."""
 
     iteration: int
     quaternion: np.ndarray
     value: float
     cell: Cell | None = None
+    screened: bool = False
 
 
 @dataclass

@@ -2,19 +2,24 @@
 
 Leaves are kept in one heap per depth, keyed by value: a sweep only ever expands the best leaf of a depth,
 and a leaf's value never changes, so the heap top is always the leaf to look at. The partition lives in the
-chart's own frame; `Objective` rotates each point by the seed's global rotation before f sees it.
+chart's own frame; `SearchState.world` rotates each point by the seed's global rotation before f sees it.
+
+Batches: a child whose value is pending joins the tree when its batch is told. Until then the sweeps go on
+without it, so one batch holds the evaluations of one or more sweeps; with a batch of one every value is
+known before the next decision, which is the sequential algorithm exactly.
 """
 
 from __future__ import annotations
 
 import heapq
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Generator
 from dataclasses import dataclass
 
-from quatgrasp.errors import InputError
 from quatgrasp.geometry.cells import SPLITS, Cell, root_cell
-from quatgrasp.optim.objective import BudgetExhausted, Objective
+from quatgrasp.optim.state import BudgetExhausted, SearchState
+
+Expansion = Generator[None, None, None]
 
 
 @dataclass(eq=False)
@@ -30,16 +35,15 @@ def depth_limit(h_max: str | int) -> Callable[[int], int]:
     """h_max(n) after n expansions: `"sqrt"` (the usual n^0.5) or a fixed positive integer."""
     if h_max == "sqrt":
         return lambda n: math.isqrt(n)
-    if isinstance(h_max, int) and not isinstance(h_max, bool) and h_max > 0:
-        return lambda n: h_max
-    raise InputError(f"h_max: expected 'sqrt' or a positive integer, got {h_max!r}")
+    return lambda n: h_max  # type: ignore[return-value]
 
 
-def check_split(split: str) -> str:
-    """`split` if it names a known split, else InputError naming the option."""
+def check_tree_options(split: str, h_max: str | int) -> None:
+    """ValueError naming `split` or `h_max` if either is not a known value."""
     if split not in SPLITS:
-        raise InputError(f"split: unknown split '{split}' (expected one of {', '.join(SPLITS)})")
-    return split
+        raise ValueError(f"split: unknown split '{split}' (expected one of {', '.join(SPLITS)})")
+    if not (h_max == "sqrt" or (isinstance(h_max, int) and not isinstance(h_max, bool) and h_max > 0)):
+        raise ValueError(f"h_max: expected 'sqrt' or a positive integer, got {h_max!r}")
 
 
 class PartitionTree:
@@ -49,6 +53,7 @@ class PartitionTree:
         self._heaps: list[list[tuple[float, int, Node]]] = []
         self._order = 0
         self.node_count = 0
+        self.leaf_count = 0
 
     def push(self, node: Node) -> None:
         """Add a leaf."""
@@ -58,6 +63,7 @@ class PartitionTree:
         heapq.heappush(self._heaps[depth], (-node.value, self._order, node))
         self._order += 1
         self.node_count += 1
+        self.leaf_count += 1
 
     @property
     def depth(self) -> int:
@@ -65,7 +71,7 @@ class PartitionTree:
         return len(self._heaps) - 1
 
     def shallowest_leaf_depth(self) -> int:
-        """The depth of the shallowest leaf (the tree always has one)."""
+        """The depth of the shallowest leaf (the tree must have one)."""
         return next(h for h, heap in enumerate(self._heaps) if heap)
 
     def best(self, depth: int) -> Node | None:
@@ -75,29 +81,29 @@ class PartitionTree:
 
     def pop(self, depth: int) -> Node:
         """Remove and return the best leaf at `depth` (it is being expanded)."""
+        self.leaf_count -= 1
         return heapq.heappop(self._heaps[depth])[2]
 
 
-def optimistic_search(
-    objective: Objective,
-    domain: str,
-    h_max: str | int,
-    expand: Callable[[Node], Iterable[Node]],
-) -> PartitionTree:
-    """Run SOO-style sweeps until the budget is spent; `expand(parent)` gives the valued children.
+def optimistic_search(state: SearchState, domain: str, h_max: str | int,
+                      expand: Callable[[PartitionTree, Node], Expansion]) -> Expansion:
+    """SOO-style sweeps until the budget is spent; `expand(tree, parent)` pushes the valued children.
 
     Per sweep, from depth 0 to min(depth(T), h_max(n)), the best leaf of each depth is expanded if it beats
     every leaf expanded before it in this sweep. h_max(n) is never below the shallowest leaf's depth, so a
-    sweep always expands at least one leaf (a slowly growing h_max can otherwise spin forever).
+    sweep always expands at least one leaf (a slowly growing h_max can otherwise spin forever). When every
+    leaf waits for a pending value, the batch is handed out early.
     """
     limit = depth_limit(h_max)
     tree = PartitionTree()
     root = root_cell(domain)
     try:
-        value, _ = objective(root.quaternion, root)
-        tree.push(Node(root, value, True))
+        state.request(state.world(root.quaternion), root).then(lambda value: tree.push(Node(root, value, True)))
         expansions = 0
-        while not objective.exhausted:
+        while not state.exhausted:
+            if state.full or tree.leaf_count == 0:
+                yield
+                continue
             best_so_far = -math.inf
             deepest = min(tree.depth, max(limit(expansions), tree.shallowest_leaf_depth()))
             for depth in range(deepest + 1):
@@ -105,12 +111,12 @@ def optimistic_search(
                 if leaf is None or leaf.value <= best_so_far:
                     continue
                 tree.pop(depth)
-                for child in expand(leaf):
-                    tree.push(child)
+                yield from expand(tree, leaf)
                 best_so_far = leaf.value
                 expansions += 1
-                if objective.exhausted:
+                if state.exhausted:
                     break
     except BudgetExhausted:
         pass
-    return tree
+    if state.pending:
+        yield

@@ -108,6 +108,16 @@ class SimSettings:
 
 
 @dataclass(frozen=True)
+class Precheck:
+    """Whether the open hand is free at a pose, its deepest penetration (m), and the `collision_initially`
+    result of a blocked pose (None when free)."""
+
+    free: bool
+    penetration: float
+    result: GraspResult | None = None
+
+
+@dataclass(frozen=True)
 class Contact:
     """A hand-object contact in the object frame: point, unit normal into the object, friction mu."""
 
@@ -428,6 +438,15 @@ class GraspSimulator:
         result, _ = self._episode(rim_point, q, capture=None)
         return result
 
+    def precheck(self, rim_point, q) -> Precheck:
+        """The check `evaluate` starts with, alone: is the open hand free at this pose and along its approach?
+
+        Costs one collision pass per approach step (no simulation). For a blocked pose, `result` is the
+        `collision_initially` GraspResult that `evaluate` would return, so screening loses nothing.
+        """
+        result, penetration = self._episode(rim_point, q, capture=None, precheck_only=True)
+        return Precheck(free=result is None, penetration=float(penetration), result=result)
+
     def final_state(self, rim_point, q, stage: str = "closed") -> mujoco.MjData:
         """A copy of MjData at `stage` ("initial", "closed", "lifted") of the same deterministic episode.
 
@@ -540,7 +559,9 @@ class GraspSimulator:
         mujoco.mj_step(self.model, self.data, nstep=n)
         timing["step_s"] += time.perf_counter() - tic
 
-    def _episode(self, rim_point, q, capture: str | None) -> tuple[GraspResult, mujoco.MjData | None]:
+    def _episode(self, rim_point, q, capture: str | None, precheck_only: bool = False):
+        """Run the episode: (GraspResult, captured MjData or None); with `precheck_only`, a free pose stops
+        after the collision check and gives (None, deepest penetration)."""
         tic = time.perf_counter()
         settings, model, data, idx = self.settings, self.model, self.data, self.index
         rim, quat, flange = self._pose(rim_point, q)
@@ -578,6 +599,8 @@ class GraspSimulator:
         snapshot("initial")
         if state["penetration"] > settings.collision_tolerance:
             status = "collision_initially"
+        elif precheck_only:
+            return None, state["penetration"]
 
         try:
             if status is None:
@@ -626,6 +649,8 @@ class GraspSimulator:
             message=state["message"],
             timings=timing,
         )
+        if precheck_only:
+            return result, state["penetration"]
         return result, (captured[0] if captured else None)
 
     def _close_and_lift(self, start: np.ndarray, rim: np.ndarray, state: dict, timing: dict[str, float],

@@ -94,8 +94,9 @@ def load_searches(sweep_dir: Path, method_axis: str = "optimizer") -> list[RimSe
         records, _ = read_evaluations(log)
         results_version = run_results_version(folder)
         by_rim: dict[int, list[dict[str, Any]]] = {}
-        for record in records:
-            by_rim.setdefault(int(record["rim_index"]), []).append(record)
+        for record in records:  # screened orientations cost no budget: the curves count simulated grasps
+            if not record.get("screened"):
+                by_rim.setdefault(int(record["rim_index"]), []).append(record)
         for rim_index, rim_records in sorted(by_rim.items()):
             rim_records.sort(key=lambda record: record["iteration"])
             searches.append(RimSearch(
