@@ -26,6 +26,7 @@ from quatgrasp.experiment.summary import GRASP_KEYS
 from quatgrasp.quality import epsilon
 from quatgrasp.report.data import load_run
 from quatgrasp.resources import model_path
+from quatgrasp.sim import objective_for
 
 # Keys that measure time rather than the result: excluded when runs are compared.
 TIMING_KEYS = ("wall_time_s", "timings")
@@ -127,6 +128,60 @@ def test_same_config_and_seed_give_the_same_records(goblet_config: Path, tmp_pat
     first, second = (comparable(read_evaluations(folder / "evaluations.mcap")[0]) for folder in folders)
     assert sum(not record.get("screened") for record in first) == 12 and first == second
     assert folders[0] != folders[1]
+
+
+@pytest.mark.parametrize("method", ["random", "tpe", "cmaes", "soo", "direct"])
+def test_the_example_runs_with_any_method_set_alone(method: str, tmp_path: Path) -> None:
+    example = Path(__file__).resolve().parents[1] / "configs" / "example.yaml"
+    result = invoke("run", str(example), "--out", str(tmp_path), "--jobs", "1", "--set", f"optimizer.method={method}",
+                    "--set", "optimizer.budget=3", "--set", "rim_points.count=1", "--set", "robustness.trials=0")
+    assert result.exit_code == 0, result.stderr
+    summary = json.loads((Path(result.stdout.splitlines()[-1]) / "summary.json").read_text())
+    assert summary["method"] == method and summary["complete"] and summary["rim_points"][0]["evaluations"] == 3
+
+
+def test_a_budget_no_method_can_hold_is_refused_with_its_limit(goblet_config: Path, tmp_path: Path) -> None:
+    result = invoke("run", str(goblet_config), "--out", str(tmp_path / "runs"), "--set",
+                    "optimizer.budget=1000000000")
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    assert "error: optimizer.budget: bamsoo holds at most 20000 evaluations per search, got 1000000000" in \
+        result.stderr
+    assert not (tmp_path / "runs").exists()
+
+
+def test_screening_off_simulates_every_orientation_and_marks_none(goblet_config: Path, tmp_path: Path) -> None:
+    runs = {}
+    for screen in ("true", "false"):
+        result = invoke("run", str(goblet_config), "--out", str(tmp_path / screen), "--jobs", "1",
+                        "--set", f"optimizer.screen={screen}", "--set", "optimizer.budget=20")
+        runs[screen] = read_evaluations(Path(result.stdout.splitlines()[-1]) / "evaluations.mcap")[0]
+    assert not any(record.get("screened") for record in runs["false"]) and len(runs["false"]) == 40
+    screened = [record for record in runs["true"] if record.get("screened")]
+    assert screened and len(runs["true"]) == 40 + len(screened)
+    for record in screened:  # the collision band of the objective, told to the optimiser as a real value
+        assert record["status"] == "collision_initially" and record["steps"] == 0
+        assert record["objective"] == objective_for("collision_initially", 0.0, False, record["penetration"], 0.0)
+
+
+def test_a_batched_screened_run_cut_anywhere_resumes_to_the_uninterrupted_one(goblet_config: Path,
+                                                                              tmp_path: Path) -> None:
+    options = ["--jobs", "1", "--set", "optimizer.batch=3", "--set", "optimizer.budget=14", "--set",
+               "robustness.trials=0"]
+    result = invoke("run", str(goblet_config), "--out", str(tmp_path), *options)
+    run_dir = Path(result.stdout.splitlines()[-1])
+    full, _ = read_evaluations(run_dir / "evaluations.mcap")
+    assert any(record.get("screened") for record in full)
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    for cut in (1, 5, 11, len(full) - 1):  # inside batches, between them, and with screened records around
+        (run_dir / "summary.json").unlink()
+        kept = [record for record in full if record["iteration"] <= cut or record["rim_index"] == 1]
+        with EvaluationLog(run_dir / "evaluations.mcap", config) as log:
+            for record in kept:
+                log.write(record)
+        result = invoke("run", "--resume", str(run_dir), "--jobs", "1")
+        assert result.exit_code == 0, result.stderr
+        records, complete = read_evaluations(run_dir / "evaluations.mcap")
+        assert complete and comparable(records) == comparable(full)
 
 
 def test_run_folders_never_collide(tmp_path: Path) -> None:

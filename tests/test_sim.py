@@ -111,6 +111,25 @@ def test_approach_path_through_the_object_is_a_collision():
     assert approached.status == "collision_initially"
 
 
+def _without_timing(result) -> dict:
+    return {key: value for key, value in result.to_dict().items() if key not in ("wall_time_s", "timings")}
+
+
+def test_precheck_is_the_check_evaluate_starts_with():
+    obj = box_object()
+    rim = (0.0, 0.0, 0.12 + 0.2085 + 0.01)
+    for settings, pose in ((SimSettings(), ((0.0, 0.0, 0.06), UPRIGHT)), (SimSettings(approach=0.1), (rim, UPRIGHT))):
+        simulator = GraspSimulator(obj, load_gripper("sdh", "par"), settings)
+        check = simulator.precheck(*pose)  # palm in the box; approach from below through it
+        assert not check.free and check.penetration > settings.collision_tolerance
+        assert _without_timing(check.result) == _without_timing(simulator.evaluate(*pose))
+    simulator = GraspSimulator(obj, load_gripper("sdh", "par"))
+    for pose in (((0.0, 0.0, 0.16), PALM_DOWN), (rim, UPRIGHT)):  # open hand clear of box and table
+        check = simulator.precheck(*pose)
+        assert check.free and check.result is None and check.penetration <= SimSettings().collision_tolerance
+        assert simulator.evaluate(*pose).status != "collision_initially"
+
+
 def test_same_input_same_result_whatever_came_before(sdh_box, square):
     sdh_box.evaluate((0.0, 0.0, 0.06), UPRIGHT)
     sdh_box.evaluate((0.01, 0.0, 0.09), np.array([0.2, 0.9, 0.3, 0.1]))
