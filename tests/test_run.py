@@ -119,10 +119,12 @@ def test_missing_mesh_or_bad_rim_point_names_it_before_any_folder(goblet_config:
     assert not out.exists()
 
 
-def test_same_config_and_seed_give_the_same_records(goblet_config: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("batch", ["1", "3"])
+def test_same_config_and_seed_give_the_same_records(goblet_config: Path, tmp_path: Path, batch: str) -> None:
     folders = []
     for jobs in ("1", "2"):
-        result = invoke("run", str(goblet_config), "--out", str(tmp_path), "--jobs", jobs)
+        result = invoke("run", str(goblet_config), "--out", str(tmp_path), "--jobs", jobs,
+                        "--set", f"optimizer.batch={batch}")
         assert result.exit_code == 0, result.stderr
         folders.append(Path(result.stdout.splitlines()[-1]))
     first, second = (comparable(read_evaluations(folder / "evaluations.mcap")[0]) for folder in folders)

@@ -125,10 +125,12 @@ def overhead_bench(config: Path, out: Path, repeats: int) -> None:
     profile = profile_run(config, repeats)
     profile["machine"] = machine_info()
     median = profile["median"]
-    typer.echo(f"{config}: {median['evaluations']:.0f} evaluations in one process, CPU time, median of {repeats} runs "
+    typer.echo(f"{config}: {median['evaluations']:.0f} simulated grasps and {median['screened']:.0f} screened "
+               f"orientations in one process, CPU time per simulated grasp, median of {repeats} runs "
                f"(load {profile['machine']['load_average_1_5_15']})")
     labels = {"mj_step_ms": "mj_step", "other_mujoco_ms": "other MuJoCo calls", "hull_ms": "GWS hull and merge",
-              "simulator_python_ms": "simulator Python", "optimiser_logging_ms": "optimiser, records, MCAP, run files",
+              "simulator_python_ms": "simulator Python", "screening_ms": "screening prechecks",
+              "optimiser_logging_ms": "optimiser, records, MCAP, run files",
               "outside_mj_step_ms": "everything outside mj_step"}
     for key, label in labels.items():
         typer.echo(f"  {label:38s} {median[key]:7.3f} ms/eval")

@@ -1,7 +1,7 @@
 """Where a run's time goes, per evaluation: MuJoCo's own stepping against everything else.
 
-Issue 6 budgets everything outside `mj_step` (optimiser, hull, simulator Python, records, MCAP logging) at
-3 ms per evaluation. This runs a config's whole job in one process (`jobs=1`, no robustness study) with
+Everything outside `mj_step` (optimiser, hull, simulator Python, screening, records, MCAP logging) is what
+the project's own code costs per evaluation. This runs a config's whole job in one process (`jobs=1`, no robustness study) with
 timers around MuJoCo's calls, the GWS functions, the simulator's `evaluate` and its construction, so each
 share is measured in the real runner rather than in a mock-up. The timers read CPU time
 (`time.process_time`), so the figures hold up on a shared machine better than wall time would. The process
@@ -27,7 +27,7 @@ from quatgrasp.experiment.runner import run_experiment
 from quatgrasp.sim import grasp as grasp_module
 from quatgrasp.sim.grasp import GraspSimulator
 
-# MuJoCo calls the simulator makes; mj_step is the one issue 6 leaves out of the budget.
+# MuJoCo calls the simulator makes; mj_step is MuJoCo's physics, the rest is the project's own overhead.
 _MUJOCO_CALLS = ("mj_step", "mj_forward", "mj_kinematics", "mj_collision", "mj_geomDistance", "mj_resetData")
 # The simulator's GWS calls, as it imported them (contact merging, epsilon, epsilon with volume).
 _GWS_CALLS = ("merge_contacts", "gws_epsilon", "gws_epsilon_and_volume")
@@ -63,13 +63,22 @@ def profile_once(config_path: Path, overrides: list[str] = ()) -> dict[str, floa
     totals: dict[str, float] = {}
     calls: dict[str, int] = {}
     setup = dict.fromkeys(_MUJOCO_CALLS, 0.0)  # MuJoCo time spent building simulators, not evaluating
-    original_init = GraspSimulator.__init__
+    screening = dict.fromkeys(_MUJOCO_CALLS, 0.0)  # MuJoCo time spent in screening prechecks
+    original_init, original_precheck = GraspSimulator.__init__, GraspSimulator.precheck
 
     def counted_init(self, *args, **kwargs):
         before = {name: totals[name] for name in _MUJOCO_CALLS}
         original_init(self, *args, **kwargs)  # settles the object, records the free close
         for name in _MUJOCO_CALLS:
             setup[name] += totals[name] - before[name]
+
+    def counted_precheck(self, *args, **kwargs):
+        before = {name: totals[name] for name in _MUJOCO_CALLS}
+        try:
+            return original_precheck(self, *args, **kwargs)
+        finally:
+            for name in _MUJOCO_CALLS:
+                screening[name] += totals[name] - before[name]
 
     with tempfile.TemporaryDirectory() as out, ExitStack() as stack:
         for name in _MUJOCO_CALLS:
@@ -78,7 +87,10 @@ def profile_once(config_path: Path, overrides: list[str] = ()) -> dict[str, floa
             stack.enter_context(_timed(grasp_module, name, totals, calls))
         GraspSimulator.__init__ = counted_init
         stack.callback(setattr, GraspSimulator, "__init__", original_init)
+        GraspSimulator.precheck = counted_precheck
+        stack.callback(setattr, GraspSimulator, "precheck", original_precheck)
         stack.enter_context(_timed(GraspSimulator, "evaluate", totals, calls))
+        stack.enter_context(_timed(GraspSimulator, "precheck", totals, calls))
         stack.enter_context(_timed(GraspSimulator, "__init__", totals, calls))
         for module in (runner_module, tasks_module):  # mesh and convex parts: prepare and simulator builds
             stack.enter_context(_timed(module, "build_object", totals, calls))
@@ -86,12 +98,13 @@ def profile_once(config_path: Path, overrides: list[str] = ()) -> dict[str, floa
         run_experiment(config, Path(out), jobs=1)
         wall, cpu = time.perf_counter() - wall, _clock() - cpu
     n, hull = calls["evaluate"], sum(totals[name] for name in _GWS_CALLS)
-    mujoco_other = sum(totals[name] - setup[name] for name in _MUJOCO_CALLS if name != "mj_step")
+    mujoco_other = sum(totals[name] - setup[name] - screening[name] for name in _MUJOCO_CALLS if name != "mj_step")
     step = totals["mj_step"] - setup["mj_step"]
-    build, evaluate = totals["__init__"] + totals["build_object"], totals["evaluate"]
+    build, evaluate, screen = totals["__init__"] + totals["build_object"], totals["evaluate"], totals["precheck"]
     per = 1e3 / n
     return {
-        "evaluations": n,
+        "evaluations": n,  # simulated grasps: what the budget counts
+        "screened": calls["precheck"] - n,  # prechecks that rejected the pose (the others were simulated)
         "wall_s": wall,
         "cpu_s": cpu,
         "setup_s": build,
@@ -99,7 +112,8 @@ def profile_once(config_path: Path, overrides: list[str] = ()) -> dict[str, floa
         "other_mujoco_ms": per * mujoco_other,
         "hull_ms": per * hull,
         "simulator_python_ms": per * (evaluate - step - mujoco_other - hull),
-        "optimiser_logging_ms": per * (cpu - build - evaluate),  # also the run's folder, config and summary
+        "screening_ms": per * screen,  # every precheck, the rejected ones' records included
+        "optimiser_logging_ms": per * (cpu - build - evaluate - screen),  # also the run's folder and summary
         "outside_mj_step_ms": per * (cpu - build - step),
     }
 

@@ -20,7 +20,8 @@ from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import rotation_angle
 from quatgrasp.optim import maximize
 
-# label -> (method, options). Labels spell out every option the questions are about.
+# label -> (method, options; `batch` is maximize's, not the method's). Labels spell out every option the
+# questions are about.
 VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "bamsoo/so3/longest/quat": ("bamsoo", {"domain": "so3", "split": "longest", "kernel": "quaternion"}),
     "bamsoo/so3/octree/quat": ("bamsoo", {"domain": "so3", "split": "octree", "kernel": "quaternion"}),
@@ -34,6 +35,10 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "direct/so3": ("direct", {"domain": "so3"}),  # scipy's default: locally biased DIRECT-L (Gablonsky)
     "direct/so3/original": ("direct", {"domain": "so3", "locally_biased": False}),  # Jones et al. 1993
     "random": ("random", {}),
+    "tpe": ("tpe", {}),  # Optuna's multivariate TPE (the peers extra)
+    "cmaes": ("cmaes", {}),  # CMA-ES in a tangent chart, restarted (the peers extra)
+    "bamsoo/batch2": ("bamsoo", {"batch": 2}),  # the default BaMSOO asked for 2 and 4 proposals at a time
+    "bamsoo/batch4": ("bamsoo", {"batch": 4}),
 }
 QUICK_VARIANTS = ("bamsoo/so3/longest/quat", "soo/so3/longest", "direct/so3", "random")
 
