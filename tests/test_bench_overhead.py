@@ -19,8 +19,9 @@ def test_profile_splits_a_run_and_restores_what_it_wrapped(tmp_path: Path):
     figures = profile_once(config)
     assert (mujoco.mj_step, GraspSimulator.evaluate, GraspSimulator.__init__) == originals
     assert figures["evaluations"] == 12  # 2 rim points x budget 6, robustness off
-    parts = ("other_mujoco_ms", "hull_ms", "simulator_python_ms", "optimiser_logging_ms")
-    assert figures["mj_step_ms"] > 0 and all(figures[part] >= 0 for part in parts[:3])
+    parts = ("other_mujoco_ms", "hull_ms", "simulator_python_ms", "screening_ms", "optimiser_logging_ms")
+    assert figures["mj_step_ms"] > 0 and all(figures[part] >= 0 for part in parts[:4])
+    assert figures["screened"] >= 0
     # the parts add up to the whole outside mj_step (everything is CPU time of one process)
     assert sum(figures[part] for part in parts) == pytest.approx(figures["outside_mj_step_ms"], rel=1e-9)
 

@@ -225,12 +225,16 @@ def test_trials_zero_disables_the_study(sdh_box):
     from quatgrasp.experiment.tasks import robustness_record
 
     config = {"optimizer": {"seed": 0}, "robustness": {"trials": 0, "position_noise": 0.005,
-                                                       "angle_noise_deg": 5.0, "friction_scale": 0.3}}
-    records = [{"iteration": 1, "objective": 1.0, "quaternion": PALM_DOWN.tolist()}]
+                                                       "angle_noise_deg": 5.0, "friction_scale": 0.3,
+                                                       "candidates": 5, "candidate_trials": 3,
+                                                       "candidate_separation_deg": 15.0}}
+    records = [{"iteration": 1, "objective": 1.0, "quaternion": PALM_DOWN.tolist(), "status": "object_slipped",
+                "epsilon": 0.0}]
     assert robustness_record(config, 0, np.array(SQUARE[0]), records, sdh_box) is None
     config["robustness"]["trials"] = 2
     study = robustness_record(config, 0, np.array(SQUARE[0]), records, sdh_box)
     assert study["trials"] == 2 and study["best_iteration"] == 1 and len(study["samples"]) == 2
+    assert study["recommended"] == 0 and [c["trials"] for c in study["candidates"]] == [2]  # one: not ranked
 
 
 @pytest.mark.parametrize(("override", "message"), [
@@ -241,6 +245,9 @@ def test_trials_zero_disables_the_study(sdh_box):
     ("robustness.friction_scale=1", "robustness.friction_scale: must be < 1"),
     ("robustness.position_noise=.nan", "robustness.position_noise: must be a finite number"),
     ("robustness.samples=3", "robustness.samples: unknown key"),
+    ("robustness.candidates=0", "robustness.candidates: must be >= 1"),
+    ("robustness.candidate_trials=0", "robustness.candidate_trials: must be >= 1"),
+    ("robustness.candidate_separation_deg=-1", "robustness.candidate_separation_deg: must be >= 0"),
 ])
 def test_robustness_config_is_validated(config_file, override, message):
     from quatgrasp.experiment.config import ConfigError, load_config
@@ -253,4 +260,5 @@ def test_robustness_config_defaults(config_file):
     from quatgrasp.experiment.config import load_config
 
     assert load_config(config_file).resolved()["robustness"] == {
-        "trials": 50, "position_noise": 0.005, "angle_noise_deg": 5.0, "friction_scale": 0.3}
+        "trials": 50, "position_noise": 0.005, "angle_noise_deg": 5.0, "friction_scale": 0.3,
+        "candidates": 5, "candidate_trials": 10, "candidate_separation_deg": 15.0}

@@ -61,24 +61,33 @@ def best_record(records: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
 
 
 def robustness_summary(record: dict[str, Any] | None) -> dict[str, Any] | None:
-    """A logged robustness record without its per-trial samples: what summary.json shows per rim point."""
+    """A logged robustness record without its per-trial samples and candidates: what summary.json shows per
+    rim point beside `candidates` and `recommended`."""
     if record is None:
         return None
-    return {key: value for key, value in record.items() if key not in ("samples", "rim_index", "rim_point")}
+    return {key: value for key, value in record.items()
+            if key not in ("samples", "rim_index", "rim_point", "candidates", "recommended")}
+
+
+def studied_iteration(record: dict[str, Any]) -> int | None:
+    """The evaluation a robustness record's candidates start from: the best grasp it was made for."""
+    candidates = record.get("candidates")
+    return candidates[0]["iteration"] if candidates else record.get("best_iteration")
 
 
 def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequence[dict[str, Any]],
                         wall_time_s: float, robustness: dict[str, Any] | None = None,
                         budget: int | None = None) -> dict[str, Any]:
     """The summary of one rim point's evaluations: best (earliest on ties), first success, simulated and
-    screened counts (and whether the screen limit ended the search), and the best grasp's robustness study
-    (None when disabled, not yet run, or run on another grasp than the best)."""
+    screened counts (and whether the screen limit ended the search), the candidates ranked under
+    perturbation with the index of the `recommended` one, and the recommended grasp's robustness study
+    (None when disabled, not yet run, or made for another best grasp)."""
     from quatgrasp.optim import SCREENED_PER_BUDGET
 
     ordered = sorted(records, key=lambda record: record["iteration"])
     screened = sum(1 for record in ordered if record.get("screened"))
     best = best_record(ordered)
-    if robustness is not None and (best is None or robustness.get("best_iteration") != best["iteration"]):
+    if robustness is not None and (best is None or studied_iteration(robustness) != best["iteration"]):
         robustness = None
     first_success = next((record["iteration"] for record in ordered if record["status"] == "success"), None)
     return {
@@ -96,6 +105,8 @@ def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequenc
         "wall_time_s": float(wall_time_s),
         "best_grasp": {key: best.get(key) for key in GRASP_KEYS} if best else None,
         "robustness": robustness_summary(robustness),
+        "candidates": robustness.get("candidates") if robustness else None,
+        "recommended": robustness.get("recommended") if robustness else None,
     }
 
 

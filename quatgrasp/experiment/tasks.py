@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from quatgrasp.errors import InputError
-from quatgrasp.experiment.summary import best_record
+from quatgrasp.experiment.summary import GRASP_KEYS
 from quatgrasp.geometry.s3 import to_hyperspherical
 
 
@@ -188,33 +188,75 @@ def run_rim_task(task: RimTask, emit: Callable[[dict[str, Any]], None] | None = 
     return outcome
 
 
+# Settings of the perturbation itself (the rest of the `robustness` section chooses what is perturbed).
+NOISE_KEYS = ("position_noise", "angle_noise_deg", "friction_scale")
+# The candidates' ranking trials use a seed of their own, so the study of the recommended grasp sees
+# perturbations that did not choose it.
+RANKING_SEED_OFFSET = 1_000_003
+
+
 def robustness_settings(config: dict[str, Any]) -> dict[str, Any] | None:
     """The config's perturbation settings, None when disabled (trials 0 or no `robustness` section)."""
     settings = config.get("robustness")
     return dict(settings) if settings and settings.get("trials", 0) > 0 else None
 
 
+def candidate_entry(record: dict[str, Any], ranking: dict[str, Any]) -> dict[str, Any]:
+    """A candidate as logged and summarised: which evaluation, its pose and score, its perturbed trials."""
+    return {"iteration": record["iteration"], "quaternion": record["quaternion"],
+            "objective": record["objective"], "epsilon": record["epsilon"], "status": record["status"],
+            "best_grasp": {key: record.get(key) for key in GRASP_KEYS}, "trials": ranking["trials"],
+            "success_rate": ranking["success_rate"], "local_success_rate": ranking["local_success_rate"]}
+
+
+def _same_study(logged: dict[str, Any], seed: int, candidates: Sequence[dict[str, Any]],
+                settings: dict[str, Any]) -> bool:
+    """Whether a logged robustness record was made for these candidates with these settings and seed."""
+    ranked_trials = settings["candidate_trials"] if len(candidates) > 1 else settings["trials"]
+    logged_candidates = logged.get("candidates") or []
+    return (logged.get("seed") == seed
+            and [(c.get("iteration"), c.get("quaternion"), c.get("trials")) for c in logged_candidates]
+            == [(c["iteration"], c["quaternion"], ranked_trials) for c in candidates]
+            and all(logged.get(key) == settings[key] for key in ("trials", *NOISE_KEYS)))
+
+
 def robustness_record(config: dict[str, Any], rim_index: int, rim_point: np.ndarray,
                       records: Sequence[dict[str, Any]], simulator,
                       logged: dict[str, Any] | None = None) -> dict[str, Any] | None:
-    """The robustness study of the best of `records` (MCAP record), or None when disabled or none exist.
+    """Candidates re-ranked under perturbation, then the full robustness study of the recommended one.
 
-    A `logged` study of the same grasp with the same settings is returned as it is (resume does not repeat
-    it); the study is seeded with the optimiser's seed, so a recomputed one is identical anyway.
+    The candidates are the top `robustness.candidates` distinct grasps of the best band
+    (`quatgrasp.analysis.candidates`), each perturbed `candidate_trials` times; with one candidate there
+    is nothing to rank and the study is of the best grasp. Returns the MCAP record (None when disabled or
+    nothing was evaluated). A `logged` record of the same candidates and settings is returned as it is
+    (resume does not repeat it); every trial is seeded from the optimiser's seed, so a recomputed one is
+    identical anyway.
     """
+    from quatgrasp.analysis.candidates import recommend, select_candidates
     from quatgrasp.analysis.robustness import perturbation_trials
 
-    settings, best = robustness_settings(config), best_record(records)
-    if settings is None or best is None:
+    settings = robustness_settings(config)
+    candidates = select_candidates(records, settings["candidates"], settings["candidate_separation_deg"]) \
+        if settings is not None else []
+    if not candidates:
         return None
     seed = int(config["optimizer"]["seed"])
-    if (logged is not None and logged.get("best_iteration") == best["iteration"]
-            and logged.get("quaternion") == best["quaternion"] and logged.get("seed") == seed
-            and all(logged.get(key) == value for key, value in settings.items())):
+    if logged is not None and _same_study(logged, seed, candidates, settings):
         return logged
     started = time.perf_counter()
-    study = perturbation_trials(simulator, rim_point, np.asarray(best["quaternion"], dtype=float), seed=seed,
-                                **settings)
+    noise = {key: settings[key] for key in NOISE_KEYS}
+    recommended = 0
+    if len(candidates) > 1:
+        rankings = [perturbation_trials(simulator, rim_point, np.asarray(c["quaternion"], dtype=float),
+                                        trials=settings["candidate_trials"], seed=seed + RANKING_SEED_OFFSET,
+                                        **noise).summary() for c in candidates]
+        recommended = recommend(rankings, [c["epsilon"] for c in candidates])
+    chosen = candidates[recommended]
+    study = perturbation_trials(simulator, rim_point, np.asarray(chosen["quaternion"], dtype=float),
+                                trials=settings["trials"], seed=seed, **noise)
+    if len(candidates) == 1:  # nothing to rank: the lone candidate's figures are those of its study
+        rankings = [study.summary()]
     return {"rim_index": rim_index, "rim_point": [float(value) for value in rim_point],
-            "best_iteration": best["iteration"], "quaternion": best["quaternion"], **study.to_dict(),
-            "wall_time_s": time.perf_counter() - started}
+            "best_iteration": chosen["iteration"], "quaternion": chosen["quaternion"], **study.to_dict(),
+            "candidates": [candidate_entry(c, r) for c, r in zip(candidates, rankings)],
+            "recommended": recommended, "wall_time_s": time.perf_counter() - started}

@@ -1,0 +1,85 @@
+"""Candidates: distinct grasps of the best band, re-ranked under perturbation; the recommended one."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from quatgrasp.analysis.candidates import objective_band, recommend, select_candidates
+from quatgrasp.cli import app
+from quatgrasp.experiment.log import read_robustness
+from quatgrasp.geometry.s3 import from_rotation_vector, quat_multiply, random_quaternions, rotation_angle
+from quatgrasp.resources import model_path
+
+
+def grasp(iteration: int, q, objective: float, status: str = "success", local: bool = True, **extra) -> dict:
+    return {"iteration": iteration, "quaternion": [float(v) for v in q], "objective": objective,
+            "status": status, "rim_local": local, "disturbed": False, "epsilon": objective - 3.0, **extra}
+
+
+def test_candidates_come_from_the_best_band_in_objective_order_and_are_distinct():
+    base = np.array([1.0, 0.0, 0.0, 0.0])
+    near = quat_multiply(from_rotation_vector(np.array([0.0, 0.0, np.deg2rad(5.0)])), base)
+    far = quat_multiply(from_rotation_vector(np.array([0.0, np.deg2rad(40.0), 0.0])), base)
+    farther = quat_multiply(from_rotation_vector(np.array([np.deg2rad(80.0), 0.0, 0.0])), base)
+    records = [grasp(1, base, 3.6), grasp(2, near, 3.7), grasp(3, far, 3.55), grasp(4, farther, 2.9, local=False),
+               grasp(5, farther, 3.5, screened=True), grasp(6, farther, 3.52)]
+    chosen = select_candidates(records, count=5, separation_deg=15.0)
+    assert [c["iteration"] for c in chosen] == [2, 3, 6]  # 1 is 5 degrees from 2; 4 is another band; 5 screened
+    assert select_candidates(records, count=1)[0]["iteration"] == 2
+    assert [c["iteration"] for c in select_candidates(records, count=5, separation_deg=0.0)] == [2, 1, 3, 6]
+    assert select_candidates([], 5) == [] and select_candidates(records, count=0) == []
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 8), st.floats(0.0, 60.0))
+def test_chosen_candidates_are_separated_and_share_the_best_band(seed, count, separation):
+    rng = np.random.default_rng(seed)
+    quaternions = random_quaternions(30, rng)
+    records = [grasp(i + 1, q, float(rng.uniform(0, 4)), local=bool(rng.random() < 0.7))
+               for i, q in enumerate(quaternions)]
+    chosen = select_candidates(records, count, separation)
+    best = max(records, key=lambda r: (r["objective"], -r["iteration"]))
+    assert chosen[0] is best and 1 <= len(chosen) <= count
+    assert all(objective_band(c) == objective_band(best) for c in chosen)
+    assert [c["objective"] for c in chosen] == sorted((c["objective"] for c in chosen), reverse=True)
+    for i, a in enumerate(chosen):
+        for b in chosen[:i]:
+            assert rotation_angle(np.array(a["quaternion"]), np.array(b["quaternion"])) >= np.deg2rad(separation)
+
+
+def test_recommend_prefers_local_success_then_success_then_epsilon():
+    studies = [{"local_success_rate": 0.5, "success_rate": 0.9}, {"local_success_rate": 0.8, "success_rate": 0.8},
+               {"local_success_rate": 0.8, "success_rate": 0.8}, {"local_success_rate": 0.8, "success_rate": 0.7}]
+    assert recommend(studies, [0.1, 0.01, 0.02, 0.5]) == 2
+    assert recommend(studies[:1] + [{"local_success_rate": None, "success_rate": None}], [0.0, 1.0]) == 0
+
+
+def test_a_run_returns_ranked_candidates_and_studies_the_recommended_one(tmp_path: Path):
+    config = tmp_path / "goblet.yaml"
+    config.write_text(f"name: goblet\nobject: {{mesh: {model_path('objects/goblet_tall.stl')}}}\n"
+                      "rim_points: {count: 1, seed: 0}\noptimizer: {budget: 30}\n"
+                      "robustness: {trials: 4, candidates: 3, candidate_trials: 3}\n", encoding="utf-8")
+    result = CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "runs"), "--jobs", "1"],
+                                catch_exceptions=False)
+    assert result.exit_code == 0, result.stderr
+    run_dir = Path(result.stdout.splitlines()[-1])
+    rim = json.loads((run_dir / "summary.json").read_text())["rim_points"][0]
+    candidates, recommended = rim["candidates"], rim["recommended"]
+    assert 1 <= len(candidates) <= 3 and 0 <= recommended < len(candidates)
+    assert candidates[0]["iteration"] == rim["best_iteration"]
+    assert all({"quaternion", "best_grasp", "epsilon", "objective", "success_rate", "local_success_rate"} <= set(c)
+               for c in candidates)
+    (study,) = read_robustness(run_dir / "evaluations.mcap")
+    assert study["quaternion"] == candidates[recommended]["quaternion"] and len(study["samples"]) == 4
+    assert study["candidates"] == candidates and rim["robustness"]["trials"] == 4
+    if len(candidates) > 1:
+        assert all(c["trials"] == 3 for c in candidates)
+        best = max(range(len(candidates)), key=lambda i: (candidates[i]["local_success_rate"],
+                                                           candidates[i]["success_rate"], candidates[i]["epsilon"], -i))
+        assert recommended == best
