@@ -1,6 +1,6 @@
 """Grasp Wrench Space (GWS) quality: contact wrenches, the signed Ferrari-Canny epsilon and the hull volume.
 
-Conventions (Ferrari & Canny 1992, Miller & Allen's GraspIt!; DESIGN.md section 6):
+Conventions (Ferrari & Canny 1992, Miller & Allen's GraspIt! 2004; docs/design.md):
 
 - A contact is a point ``p`` on the object, a unit normal ``n`` pointing INTO the object (the direction the
   finger pushes) and a Coulomb friction coefficient ``mu``. Its friction cone is linearised by ``edges``

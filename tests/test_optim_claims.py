@@ -1,4 +1,4 @@
-"""The issue's performance claims for BaMSOO at budget 300 on smooth bump functions over SO(3).
+"""The project's performance claims for BaMSOO at budget 300 on smooth bump functions over SO(3).
 
 Median simple regret below 1e-4, at least 100x below DIRECT and 10x below SOO, and the global maximum's
 basin found in at least 80 % of runs. "DIRECT" is Jones' original (scipy `locally_biased=False`): the

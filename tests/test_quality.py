@@ -1,4 +1,4 @@
-"""Grasp Wrench Space quality: known answers (DESIGN.md section 6), sign convention, invariances, degeneracy."""
+"""Grasp Wrench Space quality: known answers (Ferrari & Canny 1992), sign convention, invariances, degeneracy."""
 
 from __future__ import annotations
 

@@ -1,11 +1,11 @@
-# quatgrasp gripper contract (see README, "Grippers (MJCF)").
+# quatgrasp gripper contract (see ../README.md).
 # All poses are in the frame of `root_body` (the mounting flange); joint targets in radians.
 name: sdh
 mjcf: sdh.xml                # relative to this file
 root_body: sdh_palm          # the flange; the simulator gives it a free joint and welds it to a mocap target
 palm_normal: [0.0, 0.0, 1.0] # approach direction (out of the palm), flange frame
 presets:
-  # RobWork SchunkHand presets (DESIGN.md 4). PAR: thumb folded away, fingers 2 and 3 face each other;
+  # RobWork SchunkHand presets (see README.md). PAR: thumb folded away, fingers 2 and 3 face each other;
   # its close continues RobWork's open->close line 1.33x to (0.35, 0.50) so thin rims are held.
   par:
     tcp_site: tcp_par

@@ -1,8 +1,8 @@
 <!--
   Schunk SDH2 three-finger hand, built from primitives for quatgrasp.
 
-  Figures (see README, "Grippers (MJCF)"): public ROS description schunk_description/urdf/sdh/sdh.urdf.xacro,
-  Schunk SDHLibrary and RobWork's SchunkHand device, as collected in DESIGN.md section 4.
+  Figures (sources and build notes in README.md beside this file): public ROS description
+  schunk_description/urdf/sdh/sdh.urdf.xacro, Schunk's SDH datasheet and SDHLibrary, RobWork's SchunkHand.
   - Frame: origin at the mounting flange, z out of the palm.
   - Finger bases 0.0745 m above the flange on a 0.0381 m circle, 120 degrees apart: thumb at (-0.03811, 0),
     fingers 2 and 3 at (0.01905, +-0.033). Proximal joint 0.0165 m above the base, distal joint 0.0865 m
@@ -13,7 +13,7 @@
     actuators). Torque limits: proximal and knuckle 2.1 N m, distal 1.4 N m; joint damping sets the top
     speed near the datasheet's 100 deg/s at the torque limit.
   - Pads 20 mm wide: distal pads rubber (friction 1.0), proximal links plastic (0.4).
-  Collision geoms are group 3, visual geoms group 2. Contacts follow DESIGN.md section 5: condim 6 with
+  Collision geoms are group 3, visual geoms group 2. Contacts (measured on two-finger pinches, see README.md): condim 6 with
   torsional/rolling friction on the pads, solref 0.004, solimp (0.95, 0.99, 0.5 mm), elliptic cones, impratio 10.
 -->
 <mujoco model="schunk_sdh2">

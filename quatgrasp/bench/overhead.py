@@ -1,7 +1,7 @@
 """Where a run's time goes, per evaluation: MuJoCo's own stepping against everything else.
 
-Issue 6 budgets everything outside `mj_step` (optimiser, hull, simulator Python, records, MCAP logging) at
-3 ms per evaluation. This runs a config's whole job in one process (`jobs=1`, no robustness study) with
+The project's speed target budgets everything outside `mj_step` (optimiser, hull, simulator Python, records,
+MCAP logging) at 3 ms per evaluation. This runs a config's whole job in one process (`jobs=1`, no robustness study) with
 timers around MuJoCo's calls, the GWS functions, the simulator's `evaluate` and its construction, so each
 share is measured in the real runner rather than in a mock-up. The timers read CPU time
 (`time.process_time`), so the figures hold up on a shared machine better than wall time would. The process
@@ -27,7 +27,7 @@ from quatgrasp.experiment.runner import run_experiment
 from quatgrasp.sim import grasp as grasp_module
 from quatgrasp.sim.grasp import GraspSimulator
 
-# MuJoCo calls the simulator makes; mj_step is the one issue 6 leaves out of the budget.
+# MuJoCo calls the simulator makes; mj_step is the one the 3 ms budget leaves out.
 _MUJOCO_CALLS = ("mj_step", "mj_forward", "mj_kinematics", "mj_collision", "mj_geomDistance", "mj_resetData")
 # The simulator's GWS calls, as it imported them (contact merging, epsilon, epsilon with volume).
 _GWS_CALLS = ("merge_contacts", "gws_epsilon", "gws_epsilon_and_volume")

@@ -116,7 +116,7 @@ def summarise(runs: list[RunResult]) -> list[dict[str, Any]]:
     for run in runs:
         names = [run.function, "smooth"] if run.function in SMOOTH_FUNCTIONS else [run.function]
         for entry in zip(run.budgets, run.regret, run.basin_found, run.overhead_s, run.overhead_cpu_s):
-            for name in names:  # the smooth functions also pooled: the claims are about them
+            for name in names:  # the smooth functions also pooled: the project's claims are about them
                 groups.setdefault((name, run.variant, entry[0]), []).append(entry[1:])
     rows = []
     for (function, variant, budget), entries in groups.items():

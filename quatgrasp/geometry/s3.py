@@ -31,7 +31,7 @@ def from_hyperspherical(angles: np.ndarray) -> np.ndarray:
 def to_hyperspherical(q: np.ndarray) -> np.ndarray:
     """Unit quaternions (..., 4) -> chart angles (..., 3): the exact inverse of `from_hyperspherical`.
 
-    Uses atan2 forms (equal to DESIGN.md's arccos forms, but accurate near the poles). z = -0.0 counts as
+    Uses atan2 forms (equal to the arccos forms in docs/design.md, but accurate near the poles). z = -0.0 counts as
     +0.0. Poles by convention: where |(x, y, z)| = 0, psi = theta = 0; where y = z = 0, theta = 0.
     """
     q = _as_float(q)

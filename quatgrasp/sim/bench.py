@@ -80,15 +80,15 @@ def bench_simulator(obj, gripper: Gripper, rim_points, n: int = 300, seed: int =
     }
 
 
-GRASP_BENCH_PREFIXES = ("goblet", "pan")  # issue 3: the paper's kinds of objects
+GRASP_BENCH_PREFIXES = ("goblet", "pan")  # the seed paper's kinds of objects (its Figure 2)
 
 
 def bench_bundled(names: list[str] | None = None, n: int = 300, points: int = 5, seed: int = 0,
                   preset: str = "par") -> list[dict]:
     """`bench_simulator` on bundled objects (default: every goblet and pan), `points` rim points each.
 
-    Rim points come from the lip and the sharp edges (stems, handles), as in the slow test of issue 3's
-    criterion, so the "points with a success with epsilon > 0" count is the same measure.
+    Rim points come from the lip and the sharp edges (stems, handles), as in the slow four-of-five-points
+    test in tests/test_sim_objects.py, so the "points with a success with epsilon > 0" count is the same measure.
     """
     from quatgrasp.objects import bundled_names, bundled_object, load_object, sample_rim_points
 

@@ -1,6 +1,6 @@
 """One grasp, simulated and scored: `GraspSimulator.evaluate(rim_point, q) -> GraspResult`.
 
-The episode follows DESIGN.md 5 (after RobWork's GraspTaskSimulator): place the open hand with its TCP at
+The episode follows RobWork's GraspTaskSimulator (docs/design.md, "One grasp"): place the open hand with its TCP at
 the rim point and flange orientation q (object frame, w-first), check the approach for collisions, close
 the preset on one command, settle, collect the hand-object contacts, score their wrench space, lift
 0.10 m and classify. The hand is a free body, gravity-compensated and welded to a mocap target, so it
@@ -55,7 +55,7 @@ _FAILURE_WARNING_IDS = np.array([int(w) for w in (
 class SimSettings:
     """Physics and protocol of one grasp episode (SI units: metres, seconds, radians)."""
 
-    timestep: float = 0.002  # 4 ms doubles penetration past a 3 mm wall (DESIGN.md 5)
+    timestep: float = 0.002  # 4 ms doubles penetration past a 3 mm wall (docs/design.md)
     approach: float = 0.0  # retreat along the palm normal checked for collisions; 0 = the paper's fixed pose
     approach_step: float = 0.005  # spacing of the collision checks along the approach
     collision_tolerance: float = 1e-4  # initial penetration tolerated (m)
