@@ -1,4 +1,4 @@
-# A simple one-DOF parallel-jaw gripper: proves the gripper contract (see README, "Grippers (MJCF)").
+# A simple one-DOF parallel-jaw gripper: proves the gripper contract (see ../README.md).
 name: parallel_jaw
 mjcf: parallel_jaw.xml
 root_body: jaw_base

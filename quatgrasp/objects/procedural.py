@@ -222,7 +222,7 @@ def generate_bundled(out_dir: Path | None = None, decompose: bool = True) -> dic
     """Write every bundled object's STL (and, if `decompose`, its `<name>.parts.npz`) into `out_dir`.
 
     Deterministic: the same code writes the same STL bytes. Returns per object its face count, file sizes
-    (bytes), part count and decomposition time (s): the figures quoted in the README.
+    (bytes), part count and decomposition time (s): the figures quoted in docs/internals.md.
     """
     out_dir = Path(out_dir) if out_dir is not None else models_dir() / "objects"
     out_dir.mkdir(parents=True, exist_ok=True)

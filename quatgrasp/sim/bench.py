@@ -103,7 +103,7 @@ def bench_bundled(names: list[str] | None = None, n: int = 300, points: int = 5,
 
 
 def grasp_rows(results: list[dict]) -> list[dict]:
-    """One flat row per object: the figures of the README's speed table."""
+    """One flat row per object: the figures of the speed table in docs/performance.md."""
     rows = []
     for r in results:
         row = {"object": r["object"], "gripper": r["gripper"], "evaluations": r["evaluations"],
