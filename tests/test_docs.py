@@ -30,8 +30,8 @@ SCANNED = ("README.md", "Makefile", "pyproject.toml", "quatgrasp", "tests", "doc
 
 
 def slug(heading: str) -> str:
-    """GitHub's anchor for a Markdown heading: lower case, punctuation dropped, spaces to hyphens."""
-    text = re.sub(r"[`*_]", "", heading.strip().lower())
+    """GitHub's anchor for a Markdown heading: lower case, punctuation but _ and - dropped, spaces to hyphens."""
+    text = re.sub(r"[`*]", "", heading.strip().lower())
     text = re.sub(r"[^\w\- ]", "", text)
     return text.replace(" ", "-")
 
@@ -75,6 +75,7 @@ def test_the_link_checker_finds_a_broken_link(tmp_path):
     assert relative_links(page) == ["#title", "missing.md"]
     assert anchors(page) == {"title"}
     assert slug("Grasp simulation: speed and outcomes per object") == "grasp-simulation-speed-and-outcomes-per-object"
+    assert slug("`run_state`: one run's files") == "run_state-one-runs-files"
 
 
 def _scanned_files() -> list[Path]:
