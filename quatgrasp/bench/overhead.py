@@ -1,7 +1,8 @@
 """Where a run's time goes, per evaluation: MuJoCo's own stepping against everything else.
 
 Everything outside `mj_step` (optimiser, hull, simulator Python, screening, records, MCAP logging) is what
-the project's own code costs per evaluation. This runs a config's whole job in one process (`jobs=1`, no robustness study) with
+the project's own code costs per evaluation. This runs a config's whole job in one process (`jobs=1`, no
+robustness study) with
 timers around MuJoCo's calls, the GWS functions, the simulator's `evaluate` and its construction, so each
 share is measured in the real runner rather than in a mock-up. The timers read CPU time
 (`time.process_time`), so the figures hold up on a shared machine better than wall time would. The process
