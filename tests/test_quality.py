@@ -1,8 +1,11 @@
-"""Grasp Wrench Space quality: known answers (DESIGN.md section 6), sign convention, invariances, degeneracy."""
+"""Grasp Wrench Space quality: known answers, sign convention, invariances, degeneracy, soft-finger contacts and
+the expanding-polytope epsilon checked against qhull."""
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +18,7 @@ from scipy.spatial.transform import Rotation
 from quatgrasp import quality
 from quatgrasp.errors import InputError
 from quatgrasp.quality import (
+    EPSILON_METHODS,
     epsilon,
     epsilon_and_volume,
     epsilon_and_volume_from_wrenches,
@@ -28,6 +32,19 @@ from quatgrasp.quality import (
 
 ORIGIN = np.zeros(3)
 coordinates = st.floats(-1.0, 1.0, allow_nan=False, allow_infinity=False)
+# Contacts of real simulated grasps (successes, drops and slips of the example config on its goblet).
+GOBLET = json.loads((Path(__file__).parent / "data" / "goblet_contacts.json").read_text())
+
+
+def goblet_wrenches(index: int, soft: bool = True, edges: int | None = None, jitter: float = 0.0,
+                    seed: int = 0) -> np.ndarray:
+    """Wrenches of real grasp ``index``, soft or point contacts, optionally with jittered points and normals."""
+    grasp = GOBLET["grasps"][index]
+    rng = np.random.default_rng(seed)
+    points = np.array(grasp["points"]) + jitter * rng.normal(size=(len(grasp["points"]), 3))
+    normals = np.array(grasp["normals"]) + 10.0 * jitter * rng.normal(size=(len(grasp["points"]), 3))
+    return grasp_wrenches(points, normals, grasp["mu"], GOBLET["center"], GOBLET["torque_scale"],
+                          edges or GOBLET["cone_edges"], grasp["torsion"] if soft else 0.0)
 
 
 def unit_rows(count: int, rng: np.random.Generator) -> np.ndarray:
@@ -55,15 +72,18 @@ def planar_disk_wrenches(mu: float) -> np.ndarray:
 # --- known answers ------------------------------------------------------------------------------------
 
 
-def test_cross_polytope_in_r6_has_epsilon_one_over_sqrt6_and_its_volume() -> None:
+@pytest.mark.parametrize("method", EPSILON_METHODS)
+def test_cross_polytope_in_r6_has_epsilon_one_over_sqrt6_and_its_volume(method: str) -> None:
     W = np.vstack([np.eye(6), -np.eye(6)])
-    assert epsilon_from_wrenches(W) == pytest.approx(1.0 / math.sqrt(6.0), abs=1e-12)
+    assert epsilon_from_wrenches(W, method) == pytest.approx(1.0 / math.sqrt(6.0), abs=1e-12)
     assert volume_from_wrenches(W) == pytest.approx(2.0**6 / math.factorial(6), rel=1e-12)
 
 
+@pytest.mark.parametrize("method", EPSILON_METHODS)
 @pytest.mark.parametrize("mu", [0.1, 0.5, 1.0, 2.0])
-def test_planar_antipodal_contacts_on_a_unit_disk(mu: float) -> None:
-    assert epsilon_from_wrenches(planar_disk_wrenches(mu)) == pytest.approx(mu / math.sqrt(2.0 + mu**2), abs=1e-12)
+def test_planar_antipodal_contacts_on_a_unit_disk(mu: float, method: str) -> None:
+    expected = mu / math.sqrt(2.0 + mu**2)
+    assert epsilon_from_wrenches(planar_disk_wrenches(mu), method) == pytest.approx(expected, abs=1e-12)
 
 
 @pytest.mark.parametrize("mu", [0.3, 1.0])
@@ -312,6 +332,231 @@ def test_epsilon_and_volume_together_equal_the_separate_calls(seed: int, flip: f
         assert epsilon_and_volume_from_wrenches(W) == (epsilon_from_wrenches(W), volume_from_wrenches(W))
 
 
+# --- soft-finger contacts -----------------------------------------------------------------------------
+
+
+def test_zero_torsion_is_the_point_contact_model_bit_for_bit() -> None:
+    """torsion=0 gives exactly the wrenches of the point-contact formula, and a soft contact's cone rows too."""
+    rng = np.random.default_rng(21)
+    points, normals = rng.normal(size=(3, 3)), unit_rows(3, rng)
+    mu, center, scale, edges = np.array([0.3, 0.7, 1.1]), rng.normal(size=3), 6.0, 8
+    normals = normals / np.linalg.norm(normals, axis=1)[:, None]  # as grasp_wrenches normalises them
+    offsets = points - center
+    t1, t2 = quality._tangent_bases(offsets, normals)
+    angles = 2.0 * np.pi * np.arange(edges) / edges
+    tangential = np.cos(angles)[None, :, None] * t1[:, None, :] + np.sin(angles)[None, :, None] * t2[:, None, :]
+    forces = normals[:, None, :] + mu[:, None, None] * tangential
+    point_model = np.concatenate([forces, scale * quality._cross(offsets[:, None, :], forces)], axis=2)
+    for torsion in (0.0, np.zeros(3)):
+        assert np.array_equal(grasp_wrenches(points, normals, mu, center, scale, edges, torsion),
+                              point_model.reshape(-1, 6))
+    torsion = np.array([0.02, 0.0, 0.005])
+    soft = grasp_wrenches(points, normals, mu, center, scale, edges, torsion)
+    assert soft.shape == (3 * edges + 4, 6)
+    first, second, third = soft[: edges + 2], soft[edges + 2: 2 * edges + 2], soft[2 * edges + 2:]
+    for rows, i in ((first, 0), (second, 1), (third, 2)):
+        assert np.array_equal(rows[:edges], point_model[i])
+    for rows, i in ((first, 0), (third, 2)):
+        arm = scale * np.cross(offsets[i], normals[i])
+        np.testing.assert_allclose(rows[edges:, :3], [normals[i], normals[i]], atol=1e-15)
+        np.testing.assert_allclose(rows[edges:, 3:], [arm + scale * torsion[i] * normals[i],
+                                                      arm - scale * torsion[i] * normals[i]], atol=1e-14)
+
+
+def soft_pinch(radius: float, mu: float, torsion: float, edges: int) -> tuple:
+    """Two antipodal contacts at +-radius on the z axis of a sphere about the origin, torque scale 1/radius."""
+    points = np.array([[0.0, 0.0, radius], [0.0, 0.0, -radius]])
+    return points, -points / radius, mu, ORIGIN, 1.0 / radius, edges, torsion
+
+
+@pytest.mark.parametrize("edges", [3, 4, 8])
+@pytest.mark.parametrize("mu", [0.2, 0.5, 1.0, 1.5])
+@pytest.mark.parametrize("ratio", [0.01, 0.1, 0.5, 2.0])
+def test_two_antipodal_soft_contacts_on_a_sphere_in_closed_form(edges: int, mu: float, ratio: float) -> None:
+    """eps = min(A / sqrt(A^2 + 4), g A / sqrt(A^2 + 2 g^2)), A = sqrt(2) mu cos(pi / edges), g = gamma / r.
+
+    Derivation (torque scale 1/r). In the orthonormal coordinates (f_z, tau_z, u, v), u = (f_xy + R^T tau_xy)
+    / sqrt 2 and v = (f_xy - R^T tau_xy) / sqrt 2 with R the quarter turn about z, the contact at +r z has
+    cone edges (-1, 0, sqrt2 mu e_j, 0) and torsion rows (-1, +-g, 0, 0); the one at -r z has (1, 0, 0,
+    sqrt2 mu e'_j) and (1, +-g, 0, 0); e_j, e'_j are regular polygons of unit radius, inradius cos(pi / E).
+    For a unit direction w the support is h(w) >= max(-w_z + X, w_z + Y) with X = max(g|w_tau|, A|w_u|),
+    Y = max(g|w_tau|, A|w_v|). If h(w) = H then |w_u| <= (H + w_z) / A, |w_v| <= (H - w_z) / A and
+    |w_tau| <= (H - |w_z|) / g, so 1 <= z^2 + (H - z)^2 / g^2 + 2 (H^2 + z^2) / A^2 with z = |w_z| in [0, H];
+    the right side is convex in z, largest at z = 0 or z = H, which gives H >= the smaller of the two values.
+    Both are reached: w = (eps, 0, 2 eps / A, 0) (u towards an edge midpoint) and
+    w = (0, eps / g, eps / A, eps / A).
+    """
+    radius = 0.05
+    g = ratio
+    A = math.sqrt(2.0) * mu * math.cos(math.pi / edges)
+    expected = min(A / math.sqrt(A**2 + 4.0), g * A / math.sqrt(A**2 + 2.0 * g**2))
+    W = grasp_wrenches(*soft_pinch(radius, mu, ratio * radius, edges))
+    for method in EPSILON_METHODS:
+        assert epsilon_from_wrenches(W, method) == pytest.approx(expected, abs=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    axis=arrays(float, 3, elements=coordinates),
+    middle=arrays(float, 3, elements=coordinates),
+    width=st.floats(0.01, 0.1),
+    mu=st.floats(0.1, 1.5),
+    torsion=st.floats(1e-4, 0.03),
+    edges=st.integers(3, 8),
+)
+def test_an_antipodal_pinch_holds_exactly_when_its_pads_resist_torsion(
+    axis: np.ndarray, middle: np.ndarray, width: float, mu: float, torsion: float, edges: int
+) -> None:
+    """Two pads squeezing along one line: as point contacts they cannot resist torque about that line (their
+    wrenches span 5 dimensions: 0), as soft fingers they hold, wherever the line passes the centre of mass
+    (two soft fingers with the line between them inside both friction cones are force closure; Murray, Li &
+    Sastry 1994, ch. 5)."""
+    assume(np.linalg.norm(axis) > 0.1)
+    axis = axis / np.linalg.norm(axis)
+    points = 0.05 * middle + np.array([0.5, -0.5])[:, None] * width * axis
+    normals = np.array([-axis, axis])
+    scale = 1.0 / np.linalg.norm(points, axis=1).max()
+    assert epsilon(points, normals, mu, ORIGIN, scale, edges) == 0.0
+    assert epsilon(points, normals, mu, ORIGIN, scale, edges, torsion) > 0.0
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    count=st.integers(2, 4),
+    mu=st.floats(0.1, 1.2),
+    high=arrays(float, 4, elements=st.floats(0.0, 0.05)),
+    fraction=arrays(float, 4, elements=st.floats(0.0, 1.0)),
+)
+def test_epsilon_never_decreases_as_torsion_grows(
+    seed: int, count: int, mu: float, high: np.ndarray, fraction: np.ndarray
+) -> None:
+    """The torsion rows for gamma' <= gamma are convex combinations of those for gamma: the hull only grows."""
+    points, radial = sphere_grasp(count, seed)
+    normals = radial + 0.4 * np.random.default_rng(seed).normal(size=radial.shape)
+    args = (points, normals, mu, ORIGIN, 1.0, 6)
+    low = high[:count] * fraction[:count]
+    point_value = epsilon(*args)
+    low_value = epsilon(*args, low)
+    assert low_value >= point_value - 1e-9
+    assert epsilon(*args, high[:count]) >= low_value - 1e-9
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), count=st.integers(2, 5), order=st.permutations(range(5)))
+def test_contact_order_does_not_change_the_quality(seed: int, count: int, order: list[int]) -> None:
+    rng = np.random.default_rng(seed)
+    points, radial = sphere_grasp(count, seed)
+    normals = radial + 0.3 * rng.normal(size=radial.shape)
+    mu, torsion = rng.uniform(0.2, 1.0, count), rng.choice([0.0, 0.01, 0.04], count)
+    permutation = [i for i in order if i < count]
+    before = epsilon_and_volume(points, normals, mu, ORIGIN, 1.0, 6, torsion)
+    after = epsilon_and_volume(points[permutation], normals[permutation], mu[permutation], ORIGIN, 1.0, 6,
+                               torsion[permutation])
+    assert after[0] == pytest.approx(before[0], abs=1e-9)
+    assert after[1] == pytest.approx(before[1], rel=1e-9, abs=1e-15)
+
+
+# --- the expanding polytope against qhull -------------------------------------------------------------
+
+
+def qhull_epsilon(W: np.ndarray) -> float:
+    """The nearest facet plane of scipy's ConvexHull, independently of quality.py (full-dimensional W)."""
+    return float(np.min(-ConvexHull(W).equations[:, -1]))
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    W=arrays(float, st.tuples(st.integers(3, 40), st.integers(2, 7)), elements=coordinates),
+    shift=arrays(float, 7, elements=st.floats(-0.3, 0.3)),
+)
+def test_expanding_polytope_agrees_with_qhull_on_random_sets(W: np.ndarray, shift: np.ndarray) -> None:
+    """Any set, degenerate and repeated points included (hypothesis favours 0, +-1 and repeats)."""
+    W = W + shift[: W.shape[1]]
+    value = epsilon_from_wrenches(W)
+    assert value == pytest.approx(epsilon_from_wrenches(W, "qhull"), abs=1e-9)
+    if len(W) > W.shape[1] and np.linalg.svd(W - W.mean(0), compute_uv=False)[-1] > 1e-6 and value > 1e-9:
+        assert value == pytest.approx(qhull_epsilon(W), abs=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    count=st.integers(2, 6),
+    edges=st.integers(3, 8),
+    soft=st.booleans(),
+)
+def test_expanding_polytope_agrees_with_qhull_on_grasps(seed: int, count: int, edges: int, soft: bool) -> None:
+    rng = np.random.default_rng(seed)
+    points, radial = sphere_grasp(count, seed)
+    normals = radial + rng.uniform(0.0, 0.6) * rng.normal(size=radial.shape)
+    torsion = rng.uniform(0.0, 0.05, count) if soft else 0.0
+    W = grasp_wrenches(points, normals, rng.uniform(0.1, 1.2, count), ORIGIN, 1.0, edges, torsion)
+    assert epsilon_from_wrenches(W) == pytest.approx(epsilon_from_wrenches(W, "qhull"), abs=1e-9)
+
+
+@pytest.mark.parametrize("soft", [True, False])
+def test_expanding_polytope_agrees_with_qhull_on_real_grasps(soft: bool) -> None:
+    values = []
+    for index in range(len(GOBLET["grasps"])):
+        W = goblet_wrenches(index, soft)
+        values.append(epsilon_from_wrenches(W))
+        assert values[-1] == pytest.approx(epsilon_from_wrenches(W, "qhull"), abs=1e-9)
+    assert sum(value > 0 for value in values) >= (40 if soft else 10)  # many grasps with closure to check
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    index=st.integers(0, len(GOBLET["grasps"]) - 1),
+    jitter=st.floats(0.0, 0.003),
+    seed=st.integers(0, 2**32 - 1),
+    edges=st.integers(3, 8),
+    soft=st.booleans(),
+)
+def test_expanding_polytope_agrees_with_qhull_on_perturbed_real_grasps(
+    index: int, jitter: float, seed: int, edges: int, soft: bool
+) -> None:
+    W = goblet_wrenches(index, soft, edges, jitter, seed)
+    assert epsilon_from_wrenches(W) == pytest.approx(epsilon_from_wrenches(W, "qhull"), abs=1e-9)
+
+
+def test_soft_contacts_never_score_below_point_contacts_on_real_grasps() -> None:
+    soft = [epsilon_from_wrenches(goblet_wrenches(i)) for i in range(len(GOBLET["grasps"]))]
+    point = [epsilon_from_wrenches(goblet_wrenches(i, soft=False)) for i in range(len(GOBLET["grasps"]))]
+    assert all(s >= p - 1e-9 for s, p in zip(soft, point))
+    assert sum(s > 0 >= p for s, p in zip(soft, point)) >= 10  # pinches the pads' torsion closes
+
+
+def test_the_expanding_polytope_needs_no_hull(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Inside, degenerate and outside answers without qhull; qhull only for the volume."""
+    expected = [epsilon_from_wrenches(goblet_wrenches(i)) for i in range(len(GOBLET["grasps"]))]
+
+    def no_qhull(*args, **kwargs):
+        raise AssertionError("qhull called")
+
+    monkeypatch.setattr(quality, "ConvexHull", no_qhull)
+    assert [epsilon_from_wrenches(goblet_wrenches(i)) for i in range(len(GOBLET["grasps"]))] == expected
+    assert epsilon_from_wrenches(np.vstack([np.eye(6), -np.eye(6)])) == pytest.approx(1.0 / math.sqrt(6.0), abs=1e-12)
+    assert epsilon(*soft_pinch(0.05, 0.5, 0.0, 8)) == 0.0
+    assert epsilon(*soft_pinch(0.05, 0.5, 0.01, 8)) > 0.0
+    cube = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3)).reshape(3, -1).T
+    assert epsilon_from_wrenches(cube + [1.5, 0.0, 0.0]) == pytest.approx(-0.5, abs=1e-9)
+
+
+@pytest.mark.parametrize("failure", ["solve", "none"])
+def test_qhull_answers_when_the_expanding_polytope_fails(monkeypatch: pytest.MonkeyPatch, failure: str) -> None:
+    W = grasp_wrenches(*soft_pinch(0.05, 0.7, 0.02, 8))
+    expected = epsilon_from_wrenches(W, "qhull")
+    if failure == "solve":
+        def singular(*args, **kwargs):
+            raise np.linalg.LinAlgError("Singular matrix")
+
+        monkeypatch.setattr(quality, "_facet_planes", singular)
+    else:
+        monkeypatch.setattr(quality, "_nearest_facet_offset", lambda W: None)
+    assert epsilon_from_wrenches(W) == expected > 0.0
+
+
 # --- merging duplicate contacts -----------------------------------------------------------------------
 
 
@@ -322,10 +567,13 @@ def test_merge_contacts_joins_near_duplicates_and_keeps_opposite_sides_of_a_wall
     )
     normals = np.array([up, up, down, up, up])
     mu = np.array([0.4, 0.6, 1.0, 1.0, 0.5])
-    merged_points, merged_normals, merged_mu = merge_contacts(points, normals, mu, tol=0.001)
+    torsion = np.array([0.01, 0.0, 0.005, 0.002, 0.02])
+    merged_points, merged_normals, merged_mu, merged_torsion = merge_contacts(points, normals, mu, tol=0.001,
+                                                                              torsion=torsion)
     np.testing.assert_allclose(merged_points, [[0.0005 / 3, 0.0004 / 3, 0.0], [0.0, 0.0, 0.003], [0.05, 0.0, 0.0]])
     np.testing.assert_allclose(merged_normals, [up, down, up])
     np.testing.assert_allclose(merged_mu, [0.5, 1.0, 1.0])
+    np.testing.assert_allclose(merged_torsion, [0.01, 0.005, 0.002])
 
 
 def test_merge_contacts_without_neighbours_is_the_identity() -> None:
@@ -334,6 +582,7 @@ def test_merge_contacts_without_neighbours_is_the_identity() -> None:
     np.testing.assert_allclose(merged[0], points)
     np.testing.assert_allclose(merged[1], normals)
     np.testing.assert_allclose(merged[2], 0.8)
+    np.testing.assert_array_equal(merged[3], 0.0)
     assert merge_contacts(np.zeros((0, 3)), np.zeros((0, 3)), 0.5, tol=1e-3)[0].shape == (0, 3)
 
 
@@ -356,6 +605,10 @@ def test_merge_contacts_without_neighbours_is_the_identity() -> None:
         (lambda: epsilon_from_wrenches([[np.inf, 0.0]]), "wrenches"),
         (lambda: torque_scale_for(np.zeros((3, 3)), ORIGIN), "mesh_vertices"),
         (lambda: merge_contacts(np.zeros((2, 3)), np.ones((2, 3)), 0.5, tol=-1.0), "tol"),
+        (lambda: grasp_wrenches(np.zeros((2, 3)), np.ones((2, 3)), 0.5, ORIGIN, 1.0, torsion=-0.01), "torsion"),
+        (lambda: grasp_wrenches(np.zeros((2, 3)), np.ones((2, 3)), 0.5, ORIGIN, 1.0, torsion=[0.1] * 3), "torsion"),
+        (lambda: epsilon(np.zeros((2, 3)), np.ones((2, 3)), 0.5, ORIGIN, 1.0, torsion=np.nan), "torsion"),
+        (lambda: epsilon_from_wrenches(np.eye(3), method="lp"), "method"),
     ],
 )
 def test_bad_input_names_the_field(call, field: str) -> None:

@@ -86,7 +86,7 @@ def test_logged_contacts_recompute_the_logged_epsilon(goblet_config: Path, tmp_p
         contacts = record["contacts"]
         recomputed = epsilon(np.array([c["point"] for c in contacts]), np.array([c["normal"] for c in contacts]),
                              np.array([c["mu"] for c in contacts]), np.array(record["center"]),
-                             record["torque_scale"], record["cone_edges"])
+                             record["torque_scale"], record["cone_edges"], np.array([c["torsion"] for c in contacts]))
         assert recomputed == pytest.approx(record["epsilon"], rel=1e-9, abs=1e-12)
 
 

@@ -83,7 +83,7 @@ def test_result_carries_the_pose_and_serialises(square):
     assert square.finger_joints["finger2_proximal"] < 0.35  # stopped by the box, short of the target
     data = json.loads(json.dumps(square.to_dict(), allow_nan=False))
     assert data["status"] == "success" and len(data["contacts"]) == len(square.contacts)
-    assert set(data["contacts"][0]) == {"point", "normal", "mu"}
+    assert set(data["contacts"][0]) == {"point", "normal", "mu", "torsion"}
 
 
 def test_palm_inside_the_object_is_an_initial_collision(sdh_box):

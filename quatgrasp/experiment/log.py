@@ -57,7 +57,7 @@ EVALUATION_SCHEMA: dict[str, Any] = {
         "status": {"type": "string"},
         "objective": {"type": "number"},
         "epsilon": {"type": "number"},
-        "volume": {"type": "number"},
+        "volume": {"type": ["number", "null"], "description": "GWS volume of a success, null when not scored"},
         "contacts": {
             "type": "array",
             "items": {
@@ -66,6 +66,8 @@ EVALUATION_SCHEMA: dict[str, Any] = {
                     "point": _VECTOR3,
                     "normal": {**_VECTOR3, "description": "unit normal pointing into the object"},
                     "mu": {"type": "number"},
+                    "torsion": {"type": "number", "description": "torsional friction (m) the GWS scored; "
+                                                                  "absent (older logs) means 0"},
                 },
                 "required": ["point", "normal", "mu"],
             },

@@ -29,6 +29,7 @@ import copy
 import math
 import time
 from dataclasses import dataclass, field, fields
+from typing import Any, Mapping
 
 import mujoco
 import numpy as np
@@ -38,12 +39,14 @@ from quatgrasp.errors import InputError
 from quatgrasp.quality import epsilon as gws_epsilon
 from quatgrasp.quality import epsilon_and_volume as gws_epsilon_and_volume
 from quatgrasp.quality import merge_contacts
+from quatgrasp.quality import volume as gws_volume
 from quatgrasp.sim.gripper import Gripper
 from quatgrasp.sim.scene import SceneIndex, build_scene
 
 STATUSES = ("success", "collision_initially", "object_missed", "object_slipped", "object_dropped",
             "simulation_failure")
 STAGES = ("initial", "closed", "lifted")
+CONTACT_MODELS = ("soft", "point")
 
 # MuJoCo warnings that mean the state is not physical; an index array into data.warning.number (cheap to check)
 _FAILURE_WARNING_IDS = np.array([int(w) for w in (
@@ -82,6 +85,12 @@ class SimSettings:
     # orientation) up to the last check where no hand geom is within a safe margin of the object or the
     # table, and simulate from there. False simulates every step from the open pose.
     replay_free_close: bool = True
+    # How the GWS scores contacts: "soft" gives each contact the torsional friction MuJoCo's own contact has
+    # (friction[2] for condim >= 4, 0 for condim 3), "point" scores point contacts with friction only.
+    contact_model: str = "soft"
+    # GWS volume of each success (a second hull); false leaves it NaN, to be rescored where it is reported
+    # (`rescore_volume` of the logged record).
+    score_volume: bool = True
 
     def __post_init__(self) -> None:
         positive = ("timestep", "approach_step", "close_time", "lift_time", "slip_threshold", "impratio",
@@ -105,15 +114,22 @@ class SimSettings:
             raise InputError(f"sim.check_every: must be an integer >= 1, got {self.check_every!r}")
         if not isinstance(self.replay_free_close, bool):
             raise InputError(f"sim.replay_free_close: must be true or false, got {self.replay_free_close!r}")
+        if self.contact_model not in CONTACT_MODELS:
+            raise InputError(f"sim.contact_model: must be one of {', '.join(CONTACT_MODELS)}, "
+                             f"got {self.contact_model!r}")
+        if not isinstance(self.score_volume, bool):
+            raise InputError(f"sim.score_volume: must be true or false, got {self.score_volume!r}")
 
 
 @dataclass(frozen=True)
 class Contact:
-    """A hand-object contact in the object frame: point, unit normal into the object, friction mu."""
+    """A hand-object contact in the object frame: point, unit normal into the object, friction mu and the
+    torsional friction (m) the GWS scored it with (0 for a point contact)."""
 
     point: np.ndarray
     normal: np.ndarray
     mu: float
+    torsion: float = 0.0
 
 
 @dataclass
@@ -123,7 +139,7 @@ class GraspResult:
     status: str
     objective: float
     epsilon: float
-    volume: float  # GWS hull volume, computed for successes only (NaN otherwise)
+    volume: float  # GWS hull volume, computed for successes only (NaN otherwise, or with score_volume off)
     contacts: list[Contact]
     center: np.ndarray
     torque_scale: float
@@ -198,6 +214,22 @@ def objective_for(status: str, epsilon_value: float, rim_local: bool, penetratio
     if status == "collision_initially":
         return -2.0 - float(np.tanh(penetration / 0.005))
     return -3.5
+
+
+def rescore_volume(record: Mapping[str, Any]) -> float:
+    """GWS volume of a logged evaluation (`GraspResult.to_dict()`, as the MCAP log stores it) from its logged
+    contacts, centre, torque scale and cone edges: the value the simulator reports for a success with
+    `score_volume` on, bit for bit, for a record logged with it off. A contact without `torsion` (a log from
+    before soft contacts) is a point contact; a record without contacts has volume 0.0."""
+    contacts = record["contacts"]
+    if not contacts:
+        return 0.0
+    points = np.array([c["point"] for c in contacts], dtype=float)
+    normals = np.array([c["normal"] for c in contacts], dtype=float)
+    mu = np.array([c["mu"] for c in contacts], dtype=float)
+    torsion = np.array([c.get("torsion", 0.0) for c in contacts], dtype=float)
+    return gws_volume(points, normals, mu, np.asarray(record["center"], dtype=float), float(record["torque_scale"]),
+                      int(record["cone_edges"]), torsion)
 
 
 def _quat_to_mat(q: np.ndarray) -> np.ndarray:
@@ -508,20 +540,28 @@ class GraspSimulator:
             best = min(best, mujoco.mj_geomDistance(model, data, int(hand[i]), int(obj[j]), cap, None))
         return max(0.0, float(best))
 
-    def _object_contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Hand-object contacts in the object frame: points, normals into the object, mu."""
+    def _object_contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Hand-object contacts in the object frame: points, normals into the object, mu and torsion.
+
+        Torsion is the contact's own torsional friction (``friction[2]``, metres) where its condim lets it
+        resist torsion (4 or 6), 0 for condim 3 or with ``contact_model: point``.
+        """
         data, idx = self.data, self.index
         hits = self._hand_contacts(self._hand_object_pairs)
         if hits.size == 0:
-            return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+            return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0)
         contact = data.contact
+        if self.settings.contact_model == "soft":
+            torsion = np.where(contact.dim[hits] >= 4, contact.friction[hits, 2], 0.0)
+        else:
+            torsion = np.zeros(hits.size)
         normals = contact.frame[hits, :3].copy()
         # frame[:3] points geom1 -> geom2: into the object when it is geom2, out of it when it is geom1
         normals[idx.is_object_geom[contact.geom1[hits]]] *= -1.0
         obj_pos = data.xpos[idx.object_body]
         obj_rot = data.xmat[idx.object_body].reshape(3, 3)
         points = (contact.pos[hits] - obj_pos) @ obj_rot
-        return points, normals @ obj_rot, contact.friction[hits, 0].copy()
+        return points, normals @ obj_rot, contact.friction[hits, 0].copy(), torsion
 
     def _check(self, start: np.ndarray) -> None:
         """Raise _Unstable on NaN state, a MuJoCo failure warning or an object flung far away."""
@@ -548,7 +588,7 @@ class GraspSimulator:
         state: dict = {"penetration": 0.0, "miss_distance": 0.0, "slip": 0.0, "epsilon": 0.0, "volume": float("nan"),
                        "rim_distance": float("nan"), "rim_local": False, "message": "",
                        "object_shift": 0.0, "object_tilt": 0.0, "disturbed": False,
-                       "contacts": (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))}
+                       "contacts": (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0))}
         captured: list[mujoco.MjData] = []
 
         def snapshot(stage: str) -> None:
@@ -591,7 +631,7 @@ class GraspSimulator:
         if capture is not None and not captured:
             captured.append(copy.copy(data))
 
-        points, normals, mu = state["contacts"]
+        points, normals, mu, torsion = state["contacts"]
         objective = objective_for(status, state["epsilon"], state["rim_local"], state["penetration"],
                                   state["miss_distance"], state["disturbed"])
         finger = data.qpos[idx.finger_qpos]
@@ -601,7 +641,8 @@ class GraspSimulator:
             objective=float(objective),
             epsilon=float(state["epsilon"]),
             volume=float(state["volume"]),
-            contacts=[Contact(point=p, normal=n, mu=float(m)) for p, n, m in zip(points, normals, mu)],
+            contacts=[Contact(point=p, normal=n, mu=float(m), torsion=float(t))
+                      for p, n, m, t in zip(points, normals, mu, torsion)],
             center=self._center.copy(),
             torque_scale=self._torque_scale,
             cone_edges=settings.cone_edges,
@@ -666,13 +707,13 @@ class GraspSimulator:
         state["disturbed"] = (state["object_shift"] > settings.max_object_shift
                               or state["object_tilt"] > settings.max_object_tilt)
 
-        points, normals, mu = self._object_contacts()
+        points, normals, mu, torsion = self._object_contacts()
         if len(points) == 0:
             state["miss_distance"] = self._miss_distance()
             return "object_missed"
         tic = time.perf_counter()
-        points, normals, mu = merge_contacts(points, normals, mu, settings.contact_merge_tol)
-        state["contacts"] = (points, normals, mu)
+        state["contacts"] = merge_contacts(points, normals, mu, settings.contact_merge_tol, torsion=torsion)
+        points = state["contacts"][0]
         timing["hull_s"] = time.perf_counter() - tic
         # rim locality in the object's rest frame: where on the object the fingers closed
         state["rim_distance"] = float(np.linalg.norm(points - rim, axis=1).max())
@@ -706,15 +747,13 @@ class GraspSimulator:
         return "success"
 
     def _score(self, status: str, state: dict, timing: dict[str, float]) -> None:
-        """GWS epsilon of the closed grasp's contacts, and its volume for a success, once the status is known.
-
-        Scoring after the lift lets a success take both from one 6-D hull, while grasps that fell keep the
-        cheap epsilon (a least-squares distance when the origin is outside, no hull).
-        """
+        """GWS epsilon of the closed grasp's contacts, and its volume for a success (unless `score_volume`
+        is off), once the status is known: the volume needs qhull's full hull, epsilon only the facets
+        nearest the origin (or a least-squares distance when the origin is outside)."""
         tic = time.perf_counter()
-        points, normals, mu = state["contacts"]
-        args = (points, normals, mu, self._center, self._torque_scale, self.settings.cone_edges)
-        if status == "success":
+        points, normals, mu, torsion = state["contacts"]
+        args = (points, normals, mu, self._center, self._torque_scale, self.settings.cone_edges, torsion)
+        if status == "success" and self.settings.score_volume:
             state["epsilon"], state["volume"] = gws_epsilon_and_volume(*args)
         else:
             state["epsilon"] = gws_epsilon(*args)
