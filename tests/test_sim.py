@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from quatgrasp.errors import InputError
 from quatgrasp.objects import GraspObject
 from quatgrasp.resources import model_path
-from quatgrasp.sim import STATUSES, GraspSimulator, SimSettings, load_gripper, objective_for
+from quatgrasp.sim import STATUSES, GraspSimulator, SimSettings, load_gripper, objective_for, rescore_volume
 
 PALM_DOWN = np.array([0.0, 1.0, 0.0, 0.0])  # flange z -> world -z: fingers close along world y
 UPRIGHT = np.array([1.0, 0.0, 0.0, 0.0])
@@ -245,3 +245,68 @@ def test_a_close_on_air_is_a_miss_without_simulating_it(sdh_box):
     far = sdh_box.evaluate((0.0, 0.0, 0.40), PALM_DOWN)
     assert far.status == "object_missed" and far.timings["step_s"] == 0.0
     assert far.replayed_steps == far.close_steps == far.steps > 0
+
+
+# --- GWS scoring: soft-finger contacts and the optional volume ------------------------------------------
+
+
+def test_soft_contacts_score_the_same_episode_with_mujocos_own_torsion(sdh_box, square):
+    """The contact model changes the score, not the physics; each contact's torsion is its MuJoCo contact's."""
+    point = GraspSimulator(box_object(), load_gripper("sdh", "par"), SimSettings(contact_model="point"))
+    pointed = point.evaluate((0.0, 0.0, 0.10), PALM_DOWN)
+    assert (pointed.status, pointed.steps, pointed.slip) == (square.status, square.steps, square.slip)
+    for soft_contact, point_contact in zip(square.contacts, pointed.contacts, strict=True):
+        assert np.array_equal(soft_contact.point, point_contact.point) and soft_contact.mu == point_contact.mu
+        assert point_contact.torsion == 0.0
+    closed = sdh_box.final_state((0.0, 0.0, 0.10), PALM_DOWN, "closed")
+    # hand-object contacts: the object's other contacts (the table) are condim 3, the hand's pads condim >= 4
+    touching = [i for i in range(closed.ncon)
+                if sdh_box.index.is_object_geom[closed.contact.geom[i]].any() and closed.contact.dim[i] >= 4]
+    own = closed.contact.friction[touching, 2]
+    assert own.size and own.min() > 0.0
+    torsion = np.array([c.torsion for c in square.contacts])
+    assert np.all((torsion >= own.min() - 1e-15) & (torsion <= own.max() + 1e-15))  # means of the merged ones
+    # rubber pads: 1 cm of torsional friction in the SDH model
+    assert torsion.max() == pytest.approx(0.01)
+    assert square.epsilon >= pointed.epsilon > 0.0
+
+
+def _condim3_jaw(tmp_path: Path) -> Path:
+    """The parallel jaw with condim 3 pads: contacts without torsional friction."""
+    folder = tmp_path / "jaw3"
+    shutil.copytree(model_path("parallel_jaw"), folder)
+    xml = folder / "parallel_jaw.xml"
+    xml.write_text(xml.read_text().replace('condim="6"', 'condim="3"'))
+    return folder / "gripper.yaml"
+
+
+def test_condim_3_contacts_are_point_contacts(tmp_path):
+    gripper = load_gripper(_condim3_jaw(tmp_path))
+    soft = GraspSimulator(box_object(), gripper).evaluate((0.0, 0.0, 0.10), PALM_DOWN)
+    point = GraspSimulator(box_object(), gripper, SimSettings(contact_model="point")).evaluate((0.0, 0.0, 0.10),
+                                                                                               PALM_DOWN)
+    assert soft.status == "success" and soft.contacts
+    assert all(c.torsion == 0.0 for c in soft.contacts)
+    assert soft.epsilon == point.epsilon and soft.volume == point.volume
+
+
+def test_the_volume_can_be_skipped_and_rescored_from_the_log(square):
+    lean = GraspSimulator(box_object(), load_gripper("sdh", "par"), SimSettings(score_volume=False))
+    result = lean.evaluate((0.0, 0.0, 0.10), PALM_DOWN)
+    assert result.status == "success" and np.isnan(result.volume)
+    assert result.epsilon == square.epsilon
+    logged = json.loads(json.dumps(result.to_dict(), allow_nan=False))
+    assert logged["volume"] is None
+    assert rescore_volume(logged) == square.volume > 0.0
+    for contact in logged["contacts"]:  # a log from before soft contacts: point contacts
+        del contact["torsion"]
+    point = GraspSimulator(box_object(), load_gripper("sdh", "par"), SimSettings(contact_model="point"))
+    assert rescore_volume(logged) == point.evaluate((0.0, 0.0, 0.10), PALM_DOWN).volume
+    assert rescore_volume({**logged, "contacts": []}) == 0.0
+
+
+def test_gws_settings_are_checked():
+    with pytest.raises(InputError, match="sim.contact_model: must be one of soft, point"):
+        SimSettings(contact_model="hard")
+    with pytest.raises(InputError, match="sim.score_volume"):
+        SimSettings(score_volume="no")
