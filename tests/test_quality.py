@@ -614,3 +614,12 @@ def test_merge_contacts_without_neighbours_is_the_identity() -> None:
 def test_bad_input_names_the_field(call, field: str) -> None:
     with pytest.raises(InputError, match=field):
         call()
+
+
+def test_the_horizon_is_the_same_with_and_without_integer_ridge_keys() -> None:
+    """Ridges shared by two seen facets cancel; the integer keys (base m) and the row comparison agree."""
+    ridges = np.array([[0, 1, 4], [1, 2, 4], [0, 1, 4], [2, 3, 5], [1, 2, 4], [1, 2, 4], [0, 3, 5]])
+    powers = 6 ** np.arange(2, -1, -1, dtype=np.int64)
+    expected = [[0, 3, 5], [1, 2, 4], [2, 3, 5]]
+    assert sorted(quality._unpaired(ridges, powers).tolist()) == expected
+    assert sorted(quality._unpaired(ridges, None).tolist()) == expected
