@@ -27,13 +27,17 @@ from quatgrasp.experiment.summary import summarize, write_summary
 from quatgrasp.report import load_run, write_run_report
 from quatgrasp.report.data import recompute_summary
 from quatgrasp.report.render import (
+    BACKGROUND_RGB,
+    HAND_REACH,
     GraspScene,
     MujocoRenderer,
     View,
     coarse_mesh,
     composite_by_depth,
     grasp_view,
+    hand_radius,
     hand_triangles,
+    near_white_fraction,
     primitive_triangles,
     render_matplotlib,
 )
@@ -239,14 +243,58 @@ def box_triangles() -> np.ndarray:
     return primitive_triangles(int(mujoco.mjtGeom.mjGEOM_BOX), np.array([0.02, 0.02, 0.03])) + [0, 0, 0.03]
 
 
+def tiny_view(scene: GraspScene) -> View:
+    """The report's close-up of the tiny scene: aimed at the contacts' centroid, from the side."""
+    focus = np.mean([c["point"] for c in scene.contacts], axis=0)
+    hand_geoms = np.flatnonzero(scene.model.geom_bodyid == scene.model.body("hand").id)
+    return grasp_view(focus, hand_radius(scene.model, scene.data, hand_geoms, focus), np.array([0.0, 1.0, 0.0]),
+                      np.array([0.0, 0.0, 0.03]))
+
+
+def test_close_up_aims_at_the_contacts_from_the_side_at_the_hands_extent(tiny_scene: GraspScene) -> None:
+    view = tiny_view(tiny_scene)
+    np.testing.assert_allclose(view.lookat, [0.0, 0.0, 0.05])
+    # the farthest geom is the palm box: 0.07 m above the centroid, bounding radius its half-diagonal
+    reach = hand_radius(tiny_scene.model, tiny_scene.data,
+                        np.flatnonzero(tiny_scene.model.geom_bodyid == tiny_scene.model.body("hand").id), view.lookat)
+    assert reach == pytest.approx(0.07 + np.sqrt(0.03**2 + 0.03**2 + 0.01**2))
+    assert abs(abs(view.azimuth) - 90.0) < 1e-9  # along the side axis (y), laid flat
+    assert -45.0 < view.elevation < -10.0  # from the side, a little from above
+    wider = grasp_view(np.array(view.lookat), 2 * reach, np.array([0.0, 1.0, 0.0]), np.zeros(3))
+    assert reach > 0.2 * HAND_REACH and wider.distance == pytest.approx(2 * view.distance)
+
+
+def test_near_white_fraction_counts_pixels_white_in_every_channel() -> None:
+    image = np.zeros((4, 10, 3), np.uint8)
+    image[:, :3] = 255  # 30 % white
+    image[:, 3, :2] = 255  # yellow: not white
+    assert near_white_fraction(image) == pytest.approx(0.3)
+    assert near_white_fraction(np.full((2, 2, 3), 240, np.uint8)) == 1.0
+
+
+def test_both_renderers_keep_pictures_at_most_half_near_white(tiny_scene: GraspScene) -> None:
+    """The tiny scene's table is near-white in its MJCF: the pictures paint it as a grey floor."""
+    view = tiny_view(tiny_scene)
+    image = render_matplotlib([tiny_scene], box_triangles(), view, width=320, height=240)
+    assert near_white_fraction(image) <= 0.5
+    try:
+        renderer = MujocoRenderer(tiny_scene.model, 320, 240)
+    except Exception as error:  # noqa: BLE001 - no GL here: the matplotlib half still ran
+        pytest.skip(f"no OpenGL context: {error}")
+    with renderer:
+        rgb, _ = renderer.render(tiny_scene, view)
+    assert near_white_fraction(rgb) <= 0.5
+    blue = (rgb[..., 2] > 120) & (rgb[..., 0] < 80)  # the object in OBJECT_RGBA
+    assert blue.mean() > 0.01
+
+
 def test_matplotlib_fallback_draws_hand_object_and_contacts(tiny_scene: GraspScene) -> None:
     hand, colors = hand_triangles(tiny_scene.model, tiny_scene.data)
     assert len(hand) > 0 and colors.shape == (len(hand), 4)
     assert hand[..., 2].min() == pytest.approx(0.12 - 0.07 - 0.006, abs=1e-9)  # fingertip capsule caps
-    view = grasp_view(np.array([0.02, 0.0, 0.05]), np.array([0.0, 0.0, 0.12]), np.array([0.0, 1.0, 0.0]), np.zeros(3))
-    image = render_matplotlib([tiny_scene], box_triangles(), view, width=320, height=240)
+    image = render_matplotlib([tiny_scene], box_triangles(), tiny_view(tiny_scene), width=320, height=240)
     assert image.shape == (240, 320, 3) and image.dtype == np.uint8
-    background = np.all(image == 255, axis=-1)
+    background = np.all(image == np.round(255 * np.array(BACKGROUND_RGB)), axis=-1)
     assert background.mean() < 0.97  # something was drawn
     red = (image[..., 0] > 180) & (image[..., 1] < 90) & (image[..., 2] < 90)
     blue = (image[..., 2] > 150) & (image[..., 0] < 120)

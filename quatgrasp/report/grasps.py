@@ -28,6 +28,7 @@ from quatgrasp.report.render import (
     coarse_mesh,
     composite_by_depth,
     grasp_view,
+    hand_radius,
     overview_view,
     png_bytes,
     render_matplotlib,
@@ -126,22 +127,39 @@ def anchored_to_rest(model: mujoco.MjModel, data: mujoco.MjData, object_qpos: in
     return anchored
 
 
+def replay_scene(simulator: Any, record: dict[str, Any], rim_point: np.ndarray,
+                 stage: str = "closed") -> tuple[GraspScene, View]:
+    """One logged evaluation simulated again up to `stage`, with its logged contacts, and a close-up of it.
+
+    The contacts were scored with the fingers closed, in the object's frame; they are drawn where the object
+    is at `stage` (none at "initial", before the fingers touch). The close-up aims at their centroid (the
+    rim point when there are none) from a distance set by how far the hand reaches from there.
+    """
+    index = simulator.index
+    data = simulator.final_state(rim_point, np.asarray(record["quaternion"], dtype=float), stage=stage)
+    position, rotation = data.xpos[index.object_body].copy(), data.xmat[index.object_body].reshape(3, 3).copy()
+    contacts = _world_contacts(record.get("contacts") or [] if stage != "initial" else [], position, rotation)
+    points = [c["point"] for c in contacts]
+    focus = np.mean(points, axis=0) if points else rotation @ np.asarray(rim_point, dtype=float) + position
+    center = rotation @ np.asarray(simulator.obj.center_of_mass, dtype=float) + position
+    side_axis = data.xmat[index.hand_body].reshape(3, 3)[:, 0]
+    reach = hand_radius(simulator.model, data, index.hand_collision_geoms, focus)
+    return GraspScene(simulator.model, data, contacts), grasp_view(focus, reach, side_axis, center)
+
+
 def simulate_best_grasps(run: RunData) -> BestGrasps | None:
     """Re-simulate each rim point's best orientation up to the closed fingers; None when nothing is logged.
 
     The simulator is built from the run's config.yaml exactly as the runner builds it. Raises InputError
     when that config no longer loads (for example its mesh was moved).
     """
-    from quatgrasp.experiment.config import load_config
-    from quatgrasp.experiment.tasks import build_simulator
-
     chosen = [(i, best_record(run, i)) for i in run.rim_indices]
     chosen = [(i, record) for i, record in chosen if record is not None]
     if not chosen:
         return None
-    simulator = build_simulator(load_config(run.run_dir / CONFIG_FILE).resolved())
+    simulator = run_simulator(run)
     model, index = simulator.model, simulator.index
-    points = {i: np.asarray(r.get("rim_point") or run.rim_summary(i)["point"], dtype=float) for i, r in chosen}
+    points = {i: record_rim_point(run, r) for i, r in chosen}
     first_index, first_record = chosen[0]
     initial = simulator.final_state(points[first_index], np.asarray(first_record["quaternion"]), stage="initial")
     rest_pose = initial.qpos[index.object_qpos:index.object_qpos + 7].copy()
@@ -150,14 +168,9 @@ def simulate_best_grasps(run: RunData) -> BestGrasps | None:
     views: dict[int, View] = {}
     hands = []
     for rim_index, record in chosen:
-        data = simulator.final_state(points[rim_index], np.asarray(record["quaternion"], dtype=float), stage="closed")
+        scenes[rim_index], views[rim_index] = replay_scene(simulator, record, points[rim_index])
+        data = scenes[rim_index].data
         contacts = record.get("contacts") or []
-        position, rotation = data.xpos[index.object_body].copy(), data.xmat[index.object_body].reshape(3, 3).copy()
-        scenes[rim_index] = GraspScene(model, data, _world_contacts(contacts, position, rotation))
-        hand = data.xpos[index.hand_body].copy()
-        center = rotation @ np.asarray(simulator.obj.center_of_mass, dtype=float) + position
-        side_axis = data.xmat[index.hand_body].reshape(3, 3)[:, 0]
-        views[rim_index] = grasp_view(rotation @ points[rim_index] + position, hand, side_axis, center)
         at_rest = anchored_to_rest(model, data, index.object_qpos, index.hand_qpos, rest_pose)
         rest_position, rest_rotation = at_rest.xpos[index.object_body], at_rest.xmat[index.object_body].reshape(3, 3)
         anchored[rim_index] = GraspScene(model, at_rest, _world_contacts(contacts, rest_position, rest_rotation))
@@ -166,6 +179,22 @@ def simulate_best_grasps(run: RunData) -> BestGrasps | None:
     bounds = np.asarray(simulator.obj.mesh.bounds) @ rest_rotation.T + rest_pose[:3]
     overall = overview_view(np.vstack([bounds, *hands]))
     return BestGrasps(simulator.obj, model, index.object_body, chosen, scenes, anchored, views, overall)
+
+
+def run_simulator(run: RunData) -> Any:
+    """The run's GraspSimulator, built from its config.yaml exactly as the runner builds it.
+
+    Raises InputError when that config no longer loads (for example its mesh was moved).
+    """
+    from quatgrasp.experiment.config import load_config
+    from quatgrasp.experiment.tasks import build_simulator
+
+    return build_simulator(load_config(run.run_dir / CONFIG_FILE).resolved())
+
+
+def record_rim_point(run: RunData, record: dict[str, Any]) -> np.ndarray:
+    """The rim point (object frame) a logged evaluation was made at: its own, else the summary's."""
+    return np.asarray(record.get("rim_point") or run.rim_summary(int(record["rim_index"]))["point"], dtype=float)
 
 
 def render_grasp_pictures(run: RunData, best: BestGrasps, renderer: str = "auto") -> GraspPictures:

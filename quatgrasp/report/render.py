@@ -27,6 +27,18 @@ CONTACT_RADIUS = 0.004  # m
 HAND_REACH = 0.25  # m, flange to fingertip of the SDH with fingers open: what a view must keep in frame
 VISIBLE_GROUPS_MAX = 2  # MuJoCo's default MjvOption shows geom groups 0, 1 and 2
 FALLBACK_OBJECT_FACES = 4000  # matplotlib sorts polygons on the CPU: keep the object mesh this coarse
+# Colours of a picture: a saturated blue object stands out from the grey hand and the red contacts; a
+# mid-grey floor with a lighter grid gives depth and scale without washing the picture out.
+OBJECT_RGBA = np.array([0.12, 0.42, 0.78, 1.0], dtype=np.float32)
+FLOOR_RGBA = np.array([0.42, 0.44, 0.47, 1.0], dtype=np.float32)
+GRID_RGBA = np.array([0.72, 0.74, 0.77, 1.0], dtype=np.float32)
+GRID_SPACING = 0.05  # m between floor grid lines
+GRID_HALF_WIDTH = 0.6  # m, the grid covers this far around the view's centre
+FLOOR_HALF_WIDTH = 2.0  # m, the matplotlib renderer's floor (MuJoCo's table plane is infinite)
+BACKGROUND_RGB = (0.80, 0.84, 0.88)  # the matplotlib renderer's sky: light, but not near-white
+NEAR_WHITE = 235  # an 8-bit pixel whose every channel is at least this counts as near-white
+CLOSE_UP_ELEVATION = -28.0  # degrees: a close-up looks from the side and from above, the horizon out of frame
+FOVY_DEGREES = 45.0  # MuJoCo's default vertical field of view of the free camera
 
 
 @dataclass(frozen=True)
@@ -58,25 +70,66 @@ class GraspScene:
     contacts: Sequence[dict[str, Any]]
 
 
-def grasp_view(rim_point: np.ndarray, flange_pos: np.ndarray, side_axis: np.ndarray,
-               object_center: np.ndarray) -> View:
-    """A close view of one grasp from the side of the hand, slightly from above.
+def near_white_fraction(image: np.ndarray, threshold: int = NEAR_WHITE) -> float:
+    """The share of pixels of an (h, w, 3) uint8 image whose every channel is at least `threshold`.
 
-    `side_axis` is the flange axis across the closing fingers (x for the SDH and the parallel jaw, whose
-    fingers close along y): seen along it, both fingers and the wall between them are visible side by
-    side. Of its two directions the camera takes the one farther from the object's centre, outside it.
+    A picture that is mostly near-white (an over-lit floor, an empty background) hides what it shows; the
+    report keeps this at most one half.
     """
-    rim_point, flange_pos, side_axis, object_center = (
-        np.asarray(v, dtype=float) for v in (rim_point, flange_pos, side_axis, object_center))
-    lookat = rim_point + 0.3 * (flange_pos - rim_point)
-    distance = 1.6 * max(float(np.linalg.norm(flange_pos - rim_point)), 0.5 * HAND_REACH) + 0.05
-    side = side_axis / max(float(np.linalg.norm(side_axis)), 1e-12)
-    away = max((side, -side), key=lambda d: float(np.linalg.norm(lookat + distance * d - object_center)))
-    from_camera = away + np.array([0.0, 0.0, 0.5])
-    forward = -from_camera / np.linalg.norm(from_camera)
-    azimuth = float(np.degrees(np.arctan2(forward[1], forward[0])))
-    elevation = float(np.degrees(np.arcsin(np.clip(forward[2], -1.0, 1.0))))
-    return View(tuple(lookat), distance, azimuth, elevation)
+    image = np.asarray(image)
+    return float(np.all(image[..., :3] >= threshold, axis=-1).mean())
+
+
+def grasp_view(focus: np.ndarray, reach: float, side_axis: np.ndarray, object_center: np.ndarray,
+               fovy_degrees: float = FOVY_DEGREES) -> View:
+    """A close-up of one grasp from the side, aimed at `focus` (the contacts' centroid).
+
+    `reach` is how far the hand's geoms reach from `focus` (`hand_radius`); the camera stands where a sphere of
+    that radius about half fills the picture, so the pads and the rim between them are large and the
+    rest of the hand still says where it comes from. `side_axis` is the flange axis across the closing
+    fingers (x for the SDH and the parallel jaw, whose fingers close along y): seen along it, both
+    fingers and the wall between them are side by side. It is laid flat (a close-up looks from the
+    side, CLOSE_UP_ELEVATION from above), and of its two directions the camera takes the one farther
+    from the object's centre, outside the object.
+    """
+    focus, side_axis, object_center = (np.asarray(v, dtype=float) for v in (focus, side_axis, object_center))
+    distance = 0.65 * max(float(reach), 0.2 * HAND_REACH) / np.tan(np.radians(fovy_degrees) / 2)
+    flat = np.array([side_axis[0], side_axis[1], 0.0])
+    if np.linalg.norm(flat) < 0.2:  # the side axis is nearly vertical: look from the object's centre outwards
+        flat = np.array([focus[0] - object_center[0], focus[1] - object_center[1], 0.0])
+    if np.linalg.norm(flat) < 1e-9:
+        flat = np.array([1.0, 0.0, 0.0])
+    flat /= np.linalg.norm(flat)
+    away = max((flat, -flat), key=lambda d: float(np.linalg.norm((focus + distance * d - object_center)[:2])))
+    # MuJoCo's azimuth and elevation name the direction the camera looks in, from the camera to `focus`
+    azimuth = float(np.degrees(np.arctan2(-away[1], -away[0])))
+    return View(tuple(focus), distance, azimuth, CLOSE_UP_ELEVATION)
+
+
+def hand_radius(model: mujoco.MjModel, data: mujoco.MjData, geoms: np.ndarray, focus: np.ndarray) -> float:
+    """How far the given geoms (the hand's) reach from `focus`: centre distance plus bounding radius."""
+    geoms = np.asarray(geoms, dtype=int)
+    if len(geoms) == 0:
+        return HAND_REACH
+    reach = np.linalg.norm(data.geom_xpos[geoms] - np.asarray(focus, dtype=float), axis=1) + model.geom_rbound[geoms]
+    return float(reach.max())
+
+
+def floor_height(model: mujoco.MjModel) -> float | None:
+    """The height of the model's first plane geom (the table), None when it has none."""
+    planes = np.flatnonzero(model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE)
+    return float(model.geom_pos[planes[0], 2]) if len(planes) else None
+
+
+def grid_segments(centre: Sequence[float], height: float, half_width: float = GRID_HALF_WIDTH,
+                  spacing: float = GRID_SPACING) -> np.ndarray:
+    """Line segments (n, 2, 3) of a square floor grid at `height`, aligned to multiples of `spacing`."""
+    low_x, low_y = (np.floor((float(c) - half_width) / spacing) * spacing for c in centre[:2])
+    count = int(np.ceil(2 * half_width / spacing)) + 1
+    xs, ys = low_x + spacing * np.arange(count), low_y + spacing * np.arange(count)
+    along_y = [((x, ys[0], height), (x, ys[-1], height)) for x in xs]
+    along_x = [((xs[0], y, height), (xs[-1], y, height)) for y in ys]
+    return np.array(along_y + along_x, dtype=float)
 
 
 def overview_view(points: np.ndarray, fovy_degrees: float = 45.0) -> View:
@@ -114,6 +167,35 @@ def _add_contact_markers(scene: mujoco.MjvScene, contacts: Sequence[dict[str, An
         scene.ngeom += 1
 
 
+def _restyle(scene: mujoco.MjvScene, model: mujoco.MjModel) -> None:
+    """Paint the scene's mesh geoms (the object) OBJECT_RGBA and its planes (the table) FLOOR_RGBA.
+
+    Done on the scene, not the model: the simulator's model is shared and stays as its MJCF says.
+    """
+    for geom in scene.geoms[:scene.ngeom]:
+        if geom.objtype != mujoco.mjtObj.mjOBJ_GEOM:
+            continue
+        kind = model.geom_type[geom.objid]
+        if kind == mujoco.mjtGeom.mjGEOM_MESH:
+            geom.rgba[:] = OBJECT_RGBA
+        elif kind == mujoco.mjtGeom.mjGEOM_PLANE:
+            geom.rgba[:] = FLOOR_RGBA
+
+
+def _add_floor_grid(scene: mujoco.MjvScene, model: mujoco.MjModel, centre: Sequence[float]) -> None:
+    """Append the lines of a floor grid (GRID_SPACING apart) about `centre`, just above the table plane."""
+    height = floor_height(model)
+    if height is None:
+        return
+    for start, end in grid_segments(centre, height + 5e-4):
+        if scene.ngeom >= scene.maxgeom:
+            return
+        line = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(line, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.eye(3).ravel(), GRID_RGBA)
+        mujoco.mjv_connector(line, mujoco.mjtGeom.mjGEOM_LINE, 1.5, start, end)
+        scene.ngeom += 1
+
+
 # Why this process cannot open a GL context, once it has failed to. MuJoCo raises on the first failed
 # attempt but aborts the whole process on a second one, so a failure is remembered and not retried.
 _gl_failure: str | None = None
@@ -129,9 +211,11 @@ class MujocoRenderer:
             raise RuntimeError(_gl_failure)
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, height)
-        # a brighter headlight than MuJoCo's default, so the far side of an object is not lost in shadow
-        model.vis.headlight.ambient[:] = np.maximum(model.vis.headlight.ambient, 0.35)
-        model.vis.headlight.diffuse[:] = np.maximum(model.vis.headlight.diffuse, 0.55)
+        # a headlight with some ambient light, so the far side of an object is not lost in shadow, but not so
+        # bright that it washes the picture out together with the model's own light from above
+        model.vis.headlight.ambient[:] = 0.3
+        model.vis.headlight.diffuse[:] = 0.45
+        model.vis.headlight.specular[:] = 0.1
         try:
             self._renderer = mujoco.Renderer(model, height, width)
         except Exception as error:
@@ -157,6 +241,8 @@ class MujocoRenderer:
         if scene.model is not self.model:
             raise ValueError("this renderer was opened for another model")
         self._renderer.update_scene(scene.data, view.camera())
+        _restyle(self._renderer.scene, self.model)
+        _add_floor_grid(self._renderer.scene, self.model, view.lookat)
         _add_contact_markers(self._renderer.scene, scene.contacts)
         rgb = self._renderer.render().copy()
         if not with_depth:
@@ -293,11 +379,13 @@ def render_matplotlib(
     view: View,
     width: int = 640,
     height: int = 480,
-    object_rgb: Sequence[float] = (0.85, 0.74, 0.5),
+    object_rgb: Sequence[float] = tuple(OBJECT_RGBA[:3]),
 ) -> np.ndarray:
     """RGB image of the object, every scene's hand geoms, contact points and inward normals, from `view`.
 
-    `object_triangles` (m, 3, 3) are in world coordinates (the object's pose in the first scene).
+    `object_triangles` (m, 3, 3) are in world coordinates (the object's pose in the first scene). The
+    table plane of the first scene's model is drawn as a floor with a grid, behind everything else (the
+    views look at it from above), and the contacts in front of everything, so they are never hidden.
     """
     elevation, azimuth = np.radians(view.elevation), np.radians(view.azimuth)
     forward = np.array([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation)])
@@ -309,17 +397,27 @@ def render_matplotlib(
         triangles.append(hand)
         colors.append(_shade(rgba[:, :3], hand, light) if len(hand) else np.zeros((0, 3)))
     dpi = 100
-    figure = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
-    axes = figure.add_axes((0.0, 0.0, 1.0, 1.0), projection="3d")
-    axes.add_collection3d(Poly3DCollection(np.concatenate(triangles), facecolors=np.concatenate(colors), linewidths=0))
+    figure = Figure(figsize=(width / dpi, height / dpi), dpi=dpi, facecolor=BACKGROUND_RGB)
+    # orthographic: a floor reaching behind the camera would fold over in matplotlib's perspective
+    axes = figure.add_axes((0.0, 0.0, 1.0, 1.0), projection="3d", computed_zorder=False, proj_type="ortho")
+    height_of_floor = floor_height(scenes[0].model) if scenes else None
+    if height_of_floor is not None:
+        x, y = view.lookat[0], view.lookat[1]
+        corners = [(x + dx * FLOOR_HALF_WIDTH, y + dy * FLOOR_HALF_WIDTH, height_of_floor)
+                   for dx, dy in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+        axes.add_collection3d(Poly3DCollection([corners], facecolors=[tuple(FLOOR_RGBA)], linewidths=0, zorder=0))
+        axes.add_collection3d(Line3DCollection(grid_segments(view.lookat, height_of_floor, FLOOR_HALF_WIDTH),
+                                               colors=[tuple(GRID_RGBA)], linewidths=0.8, zorder=0))
+    axes.add_collection3d(Poly3DCollection(np.concatenate(triangles), facecolors=np.concatenate(colors),
+                                           linewidths=0, zorder=1))
     points = [np.asarray(c["point"], dtype=float) for scene in scenes for c in scene.contacts]
     if points:
         normals = np.array([np.asarray(c["normal"], dtype=float) for scene in scenes for c in scene.contacts])
         normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
         tips = np.array(points)
         segments = np.stack([tips - NORMAL_LENGTH * normals, tips], axis=1)
-        axes.add_collection3d(Line3DCollection(segments, colors=[tuple(CONTACT_RGBA)], linewidths=1.5))
-        axes.scatter(*tips.T, color=tuple(CONTACT_RGBA), s=14, depthshade=False)
+        axes.add_collection3d(Line3DCollection(segments, colors=[tuple(CONTACT_RGBA)], linewidths=1.5, zorder=2))
+        axes.scatter(*tips.T, color=tuple(CONTACT_RGBA), s=14, depthshade=False, zorder=2)
     half = 0.25 * view.distance  # matplotlib's projection shows about this much around the centre
     for set_limits, centre in zip((axes.set_xlim, axes.set_ylim, axes.set_zlim), view.lookat):
         set_limits(centre - half, centre + half)
@@ -327,6 +425,7 @@ def render_matplotlib(
     # matplotlib's azimuth names where the camera stands; MuJoCo's names where it looks.
     axes.view_init(elev=-view.elevation, azim=view.azimuth + 180.0)
     axes.set_axis_off()
+    axes.set_facecolor(BACKGROUND_RGB)
     canvas = FigureCanvasAgg(figure)
     canvas.draw()
     return np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
