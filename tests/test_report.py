@@ -370,7 +370,7 @@ def test_real_run_report_renders_every_best_grasp(real_run: Path) -> None:
     result = invoke(str(real_run))
     assert result.exit_code == 0, result.output
     page = (real_run / "report" / "index.html").read_text()
-    assert len(embedded_pngs(page)) == 3 + 2 + 1  # plots, one grasp per rim point, the overview
+    assert len(embedded_pngs(page)) == 4 + 2 + 1  # plots, one grasp per rim point, the overview
     statuses = {row["status"] for row in json.loads((real_run / "summary.json").read_text())["rim_points"]}
     for status in statuses:
         assert status in result.stdout and status in page
@@ -427,7 +427,7 @@ def test_no_gl_context_falls_back_to_matplotlib(real_run: Path, tmp_path: Path) 
     fallback = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
     assert fallback.returncode == 0, fallback.stderr
     page = (tmp_path / "report" / "index.html").read_text()
-    assert "drawn with matplotlib instead" in page and len(embedded_pngs(page)) == 6
+    assert "drawn with matplotlib instead" in page and len(embedded_pngs(page)) == 7
     strict = subprocess.run(command + ["--renderer", "mujoco"], env=env, capture_output=True, text=True, timeout=300)
     assert strict.returncode == 2
     assert strict.stderr.strip().splitlines() == [strict.stderr.strip()] and "--renderer mujoco" in strict.stderr

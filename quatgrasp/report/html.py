@@ -20,8 +20,8 @@ th { background: #f3f3f3; } td.text { text-align: left; }
 .banner { padding: 0.7em 1em; border-radius: 4px; margin: 1em 0; }
 .incomplete { background: #fff3e0; border: 2px solid #ef6c00; }
 .complete { background: #e8f5e9; border: 1px solid #2e7d32; }
-.grid { display: flex; flex-wrap: wrap; gap: 1em; }
-figure { margin: 0; } figcaption { font-size: 0.85em; color: #555; max-width: 640px; }
+.grid { display: grid; grid-template-columns: repeat(auto-fill, minmax(360px, 1fr)); gap: 1em; align-items: start; }
+figure { margin: 0; } figcaption { font-size: 0.85em; color: #555; max-width: 720px; }
 img { max-width: 100%; border: 1px solid #e0e0e0; }
 .meta td { text-align: left; }
 """
@@ -45,6 +45,7 @@ class ReportPictures:
     grasps: dict[int, Picture] = field(default_factory=dict)
     overview: Picture | None = None
     grasp_note: str = ""
+    epsilon: Picture | None = None
 
 
 def format_cell(value: object, digits: int = 4) -> str:
@@ -178,6 +179,7 @@ def build_html(run: RunData, pictures: ReportPictures) -> str:
     grasp_figures = "".join(_image(p, f"best grasp at rim point {i}") for i, p in sorted(pictures.grasps.items()))
     overview = _image(pictures.overview, "overview of all best grasps") if pictures.overview else ""
     note = f"<p>{html.escape(pictures.grasp_note)}</p>" if pictures.grasp_note else ""
+    epsilon = _image(pictures.epsilon, "best epsilon so far") if pictures.epsilon else ""
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>quatgrasp report: {html.escape(run.name)}</title>
 <style>{STYLE}</style></head><body>
@@ -194,7 +196,7 @@ def build_html(run: RunData, pictures: ReportPictures) -> str:
 <h2>Best grasp poses (object frame)</h2>
 {poses_table(run)}
 <h2>Convergence</h2>
-{_image(pictures.convergence, "convergence plot")}
+<div class="grid">{_image(pictures.convergence, "convergence plot")}{epsilon}</div>
 <h2>Evaluated orientations</h2>
 {_image(pictures.orientations, "evaluated orientations")}
 <h2>Outcomes</h2>

@@ -1,4 +1,4 @@
-"""Report plots as PNG bytes: convergence, evaluated orientations, status counts.
+"""Report plots as PNG bytes: convergence, best epsilon so far, evaluated orientations, status counts.
 
 Figures are built with `matplotlib.figure.Figure` (no pyplot state), so reports can be written from
 threads or worker processes without a display.
@@ -63,6 +63,47 @@ def convergence_plot(run: RunData) -> bytes:
     axes.grid(alpha=0.3)
     if axes.lines:
         axes.legend(fontsize=8, loc="lower right")
+    return figure_png(figure)
+
+
+def best_so_far_epsilon(records: list[dict]) -> np.ndarray:
+    """After each evaluation, the epsilon of the best grasp so far (highest objective, earliest on ties).
+
+    NaN while that grasp is not a success. The value at the end is the rim point's best epsilon.
+    """
+    values, best_objective, best_epsilon = [], -np.inf, np.nan
+    for record in records:
+        if float(record["objective"]) > best_objective:
+            best_objective = float(record["objective"])
+            best_epsilon = float(record.get("epsilon") or 0.0) if record["status"] == "success" else np.nan
+        values.append(best_epsilon)
+    return np.array(values)
+
+
+def epsilon_plot(run: RunData) -> bytes:
+    """The epsilon of the best grasp so far against the evaluation number, one line per rim point.
+
+    The objective bands its values (a successful grasp on the rim scores above every other outcome), so
+    the convergence curve is nearly flat inside the band; this plot shows the grasp quality gained there.
+    It may step down where the search first reaches a higher band with a weaker grasp.
+    """
+    figure = Figure(figsize=(7.5, 4.2))
+    axes = figure.add_subplot()
+    for rim_index in run.rim_indices:
+        rows = run.rim_records(rim_index)
+        epsilons = best_so_far_epsilon(rows)
+        if not np.isfinite(epsilons).any():
+            continue
+        iterations = np.array([int(r["iteration"]) for r in rows])
+        axes.step(iterations, epsilons, where="post", label=rim_label(run, rim_index))
+    axes.set_xlabel("evaluation (per rim point)")
+    axes.set_ylabel("epsilon of the best grasp so far")
+    axes.set_title("Grasp quality of the best grasp so far (successful grasps)")
+    axes.grid(alpha=0.3)
+    if axes.lines:
+        axes.legend(fontsize=8, loc="lower right")
+    else:
+        axes.text(0.5, 0.5, "no successful grasp yet", ha="center", va="center", transform=axes.transAxes)
     return figure_png(figure)
 
 

@@ -8,7 +8,7 @@ from quatgrasp.errors import InputError
 from quatgrasp.report.data import RunData
 from quatgrasp.report.grasps import check_renderer, render_grasp_pictures, simulate_best_grasps
 from quatgrasp.report.html import Picture, ReportPictures, build_html
-from quatgrasp.report.plots import convergence_plot, orientation_plot, status_plot
+from quatgrasp.report.plots import convergence_plot, epsilon_plot, orientation_plot, status_plot
 
 INDEX_FILE = "index.html"
 
@@ -25,6 +25,8 @@ def run_pictures(run: RunData, renderer: str = "auto") -> ReportPictures:
         orientations=Picture(orientation_plot(run), "Every evaluated orientation by the direction of the palm "
                                                     "normal; colour: objective; star: the best."),
         statuses=Picture(status_plot(run), "How each evaluation ended, per rim point."),
+        epsilon=Picture(epsilon_plot(run), "Epsilon of the best grasp so far (while it is a success): the "
+                                           "progress in grasp quality the banded objective hides."),
     )
     try:
         best = simulate_best_grasps(run)
@@ -48,6 +50,8 @@ def write_run_report(run: RunData, out_dir: str | Path, renderer: str = "auto") 
     pictures = run_pictures(run, renderer)
     files = {"convergence.png": pictures.convergence, "orientations.png": pictures.orientations,
              "statuses.png": pictures.statuses}
+    if pictures.epsilon is not None:
+        files["epsilon.png"] = pictures.epsilon
     files.update({f"grasp_rim{i}.png": picture for i, picture in pictures.grasps.items()})
     if pictures.overview is not None:
         files["overview.png"] = pictures.overview
