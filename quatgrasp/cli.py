@@ -50,6 +50,10 @@ from quatgrasp.report.command import report_command  # noqa: E402 - registered a
 
 app.command("report")(report_command)
 
+from quatgrasp.report.show import show_command  # noqa: E402 - registered after the app exists
+
+app.command("show")(show_command)
+
 from quatgrasp.bench.cli import bench_command  # noqa: E402 - registered after the app exists
 
 app.command("bench")(bench_command)

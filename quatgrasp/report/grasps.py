@@ -197,32 +197,53 @@ def record_rim_point(run: RunData, record: dict[str, Any]) -> np.ndarray:
     return np.asarray(record.get("rim_point") or run.rim_summary(int(record["rim_index"]))["point"], dtype=float)
 
 
+def _open_gl(model: mujoco.MjModel, renderer: str) -> tuple[MujocoRenderer | None, str]:
+    """A MuJoCo offscreen renderer, or None and why not when `renderer` is "auto" and no GL context exists.
+
+    `renderer` "matplotlib" asks for none; "mujoco" raises InputError where no context can be made.
+    """
+    check_renderer(renderer)
+    if renderer == "matplotlib":
+        return None, ""
+    try:
+        with warnings.catch_warnings():  # GLFW also warns on the way to failing; the note says it once
+            warnings.simplefilter("ignore")
+            return MujocoRenderer(model, *IMAGE_SIZE), ""
+    except Exception as error:  # no GL context: EGL, OSMesa and GLFW each raise their own kinds
+        if renderer == "mujoco":
+            raise InputError(f"--renderer mujoco: no OpenGL context ({error}); try MUJOCO_GL=egl "
+                             f"or --renderer matplotlib") from error
+        return None, f"MuJoCo could not open an OpenGL context ({error}); drawn with matplotlib instead."
+
+
 def render_grasp_pictures(run: RunData, best: BestGrasps, renderer: str = "auto") -> GraspPictures:
     """Draw each best grasp and one overview of the object with all of them.
 
     `renderer`: "mujoco" (offscreen GL, an InputError where none exists), "matplotlib", or "auto" (MuJoCo,
     falling back to matplotlib when no GL context can be made).
     """
-    check_renderer(renderer)
     pictures = GraspPictures()
-    if renderer in ("auto", "mujoco"):
-        try:
-            with warnings.catch_warnings():  # GLFW also warns on the way to failing; the note says it once
-                warnings.simplefilter("ignore")
-                gl = MujocoRenderer(best.model, *IMAGE_SIZE)
-        except Exception as error:  # no GL context: EGL, OSMesa and GLFW each raise their own kinds
-            if renderer == "mujoco":
-                raise InputError(f"--renderer mujoco: no OpenGL context ({error}); try MUJOCO_GL=egl "
-                                 f"or --renderer matplotlib") from error
-            pictures.note = f"MuJoCo could not open an OpenGL context ({error}); drawn with matplotlib instead."
-        else:
-            with gl:
-                _draw_mujoco(gl, best, run, pictures)
-            pictures.renderer = "mujoco"
-            return pictures
+    gl, pictures.note = _open_gl(best.model, renderer)
+    if gl is not None:
+        with gl:
+            _draw_mujoco(gl, best, run, pictures)
+        pictures.renderer = "mujoco"
+        return pictures
     _draw_matplotlib(best, run, pictures)
     pictures.renderer = "matplotlib"
     return pictures
+
+
+def render_scene(scene: GraspScene, view: View, grasp_object: GraspObject, object_body: int,
+                 renderer: str = "auto") -> tuple[np.ndarray, str, str]:
+    """One scene drawn as the report draws a grasp: (RGB image, renderer used, a note when it fell back)."""
+    gl, note = _open_gl(scene.model, renderer)
+    if gl is not None:
+        with gl:
+            return gl.render(scene, view)[0], "mujoco", note
+    vertices, faces = coarse_mesh(grasp_object.mesh.vertices, grasp_object.mesh.faces)
+    triangles = object_triangles(vertices, faces, scene.data, object_body)
+    return render_matplotlib([scene], triangles, view, *IMAGE_SIZE), "matplotlib", note
 
 
 def _draw_mujoco(gl: MujocoRenderer, best: BestGrasps, run: RunData, pictures: GraspPictures) -> None:

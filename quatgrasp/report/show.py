@@ -1,0 +1,162 @@
+"""`quatgrasp show RUN_DIR`: replay one logged evaluation, in MuJoCo's viewer or as a PNG.
+
+The evaluation is simulated again with a simulator built from the run's config.yaml, exactly as the
+runner built it; a simulation depends only on (rim point, orientation), so the replay is the logged
+episode. By default it is the best evaluation of rim point 0; `--iteration` picks any other, and
+`--candidate` one of the ranked candidates when summary.json lists them per rim point.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from dataclasses import dataclass
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from quatgrasp.errors import InputError
+from quatgrasp.report.data import RunData, load_run
+
+
+class Stage(str, Enum):
+    """Where in the episode to stop: hand placed, fingers closed, object lifted."""
+
+    initial = "initial"
+    closed = "closed"
+    lifted = "lifted"
+
+
+@dataclass
+class Selection:
+    """The evaluation to replay: its record (quaternion, contacts when logged) and a label for files."""
+
+    rim_index: int
+    record: dict[str, Any]
+    label: str
+    description: str
+
+
+def _rim_range(run: RunData) -> str:
+    """The run's rim indices as text for an error message."""
+    indices = run.rim_indices
+    return f"{indices[0]}-{indices[-1]}" if indices == list(range(indices[0], indices[-1] + 1)) else \
+        ", ".join(map(str, indices))
+
+
+def select_evaluation(run: RunData, rim: int, iteration: int | None = None,
+                      candidate: int | None = None) -> Selection:
+    """The evaluation `show` replays; InputError naming the option when it does not exist.
+
+    Without `iteration` or `candidate` it is the rim point's best (the one summary.json names).
+    A candidate is entry `candidate` (0-based, in summary order) of the rim point's `candidates` list;
+    when it names a logged `iteration`, that record (with its contacts) is used.
+    """
+    from quatgrasp.report.grasps import best_record
+
+    if iteration is not None and candidate is not None:
+        raise InputError("--iteration and --candidate: give one of them, not both")
+    if rim not in run.rim_indices:
+        raise InputError(f"--rim {rim}: no such rim point in {run.run_dir} (it has {_rim_range(run)})")
+    records = run.rim_records(rim)
+    if candidate is not None:
+        candidates = run.rim_summary(rim).get("candidates")
+        if not isinstance(candidates, list) or not candidates:
+            raise InputError(f"--candidate {candidate}: {run.run_dir}/summary.json lists no candidates for rim "
+                             f"point {rim}; use --iteration")
+        if not 0 <= candidate < len(candidates):
+            raise InputError(f"--candidate {candidate}: rim point {rim} has candidates 0-{len(candidates) - 1}")
+        chosen = candidates[candidate]
+        if not isinstance(chosen, dict) or len(chosen.get("quaternion") or []) != 4:
+            raise InputError(f"--candidate {candidate}: its entry in summary.json has no quaternion")
+        logged = [r for r in records if chosen.get("iteration") is not None
+                  and int(r["iteration"]) == int(chosen["iteration"])]
+        record = logged[0] if logged else {"rim_index": rim, **chosen}
+        return Selection(rim, record, f"candidate{candidate}", f"candidate {candidate} of rim point {rim}")
+    if not records:
+        raise InputError(f"--rim {rim}: rim point {rim} has no logged evaluations yet")
+    if iteration is None:
+        record = best_record(run, rim)
+        return Selection(rim, record, f"it{record['iteration']}",
+                         f"rim point {rim}, its best evaluation (iteration {record['iteration']})")
+    for record in records:
+        if int(record["iteration"]) == iteration:
+            return Selection(rim, record, f"it{iteration}", f"rim point {rim}, iteration {iteration}")
+    logged = sorted(int(r["iteration"]) for r in records)
+    raise InputError(f"--iteration {iteration}: rim point {rim} has iterations {logged[0]}-{logged[-1]} logged "
+                     f"({len(logged)} evaluations)")
+
+
+def has_display() -> bool:
+    """Whether an interactive window can be opened: an X11 or Wayland display is set."""
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _open_viewer(scene: Any, view: Any) -> None:
+    """MuJoCo's interactive viewer on the replayed state (not stepped), with the contacts drawn, until closed."""
+    import mujoco.viewer
+
+    from quatgrasp.report.render import _add_contact_markers
+
+    with mujoco.viewer.launch_passive(scene.model, scene.data) as viewer:
+        camera = view.camera()
+        viewer.cam.lookat[:], viewer.cam.distance = camera.lookat, camera.distance
+        viewer.cam.azimuth, viewer.cam.elevation = camera.azimuth, camera.elevation
+        with viewer.lock():
+            viewer.user_scn.ngeom = 0
+            _add_contact_markers(viewer.user_scn, scene.contacts)
+        while viewer.is_running():
+            viewer.sync()
+            time.sleep(1 / 30)
+
+
+def show_command(
+    run_dir: Annotated[Path, typer.Argument(help="A run folder written by `quatgrasp run`.")],
+    rim: Annotated[int, typer.Option(help="The rim point (its index, as in the report).")] = 0,
+    iteration: Annotated[int | None, typer.Option(help="Replay this evaluation (1-based, per rim point) "
+                                                        "instead of the best.")] = None,
+    candidate: Annotated[int | None, typer.Option(help="Replay this ranked candidate (0-based) of summary.json "
+                                                        "instead of the best.")] = None,
+    stage: Annotated[Stage, typer.Option(help="Where in the episode to stop.")] = Stage.closed,
+    image: Annotated[Path | None, typer.Option(help="Write a PNG here instead of opening the viewer "
+                                                     "(the default without a display).")] = None,
+) -> None:
+    """Replay one logged evaluation: MuJoCo's viewer with a display, else a PNG whose path is printed.
+
+    By default the best evaluation of rim point 0, with the fingers closed. Without a display the PNG goes
+    to RUN_DIR/report/show_rim{I}_{it N|candidate K}_{stage}.png; without OpenGL it is drawn by matplotlib.
+    """
+    from quatgrasp.report.grasps import record_rim_point, render_scene, replay_scene, run_simulator
+    from quatgrasp.report.render import png_bytes
+
+    run = load_run(run_dir)
+    selection = select_evaluation(run, rim, iteration, candidate)
+    simulator = run_simulator(run)
+    record = selection.record
+    if not record.get("contacts") and "status" not in record:  # a candidate not in the log: score it again
+        result = simulator.evaluate(record_rim_point(run, record), record["quaternion"])
+        record = {**record, "status": result.status, "epsilon": result.epsilon,
+                  "contacts": [{"point": list(map(float, c.point)), "normal": list(map(float, c.normal)),
+                                "mu": c.mu} for c in result.contacts]}
+    scene, view = replay_scene(simulator, record, record_rim_point(run, record), stage.value)
+    status = f"{record.get('status', '?')}, epsilon {float(record.get('epsilon') or 0.0):.4g}"
+    print(f"show: {selection.description}: {status}; stage {stage.value}", file=sys.stderr)
+    if image is None and has_display():
+        try:
+            _open_viewer(scene, view)
+            return
+        except Exception as error:  # noqa: BLE001 - no GLFW window after all: write the picture instead
+            print(f"show: MuJoCo's viewer did not open ({error}); writing a PNG instead", file=sys.stderr)
+    path = image or run.run_dir / "report" / f"show_rim{selection.rim_index}_{selection.label}_{stage.value}.png"
+    rgb, renderer, note = render_scene(scene, view, simulator.obj, simulator.index.object_body)
+    if note:
+        print(f"show: {note}", file=sys.stderr)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(png_bytes(rgb))
+    except OSError as error:
+        raise InputError(f"--image {path}: cannot write ({error.strerror or error})") from error
+    print(path)
