@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 
@@ -113,3 +114,190 @@ def test_summary_picks_the_earliest_best_and_first_success(tmp_path: Path) -> No
     assert summarize(resolved, records, [[0, 0, 0.1]] * 3, True, [1.0, 2.0, 0.0], elapsed_s=1.5)["wall_time_s"] == 1.5
     written = write_summary(tmp_path, summary)
     assert json.loads(written.read_text()) == summary
+
+
+# ------------------------------------------------------------------ the Foxglove 3-D scene (log.scene)
+@pytest.fixture(scope="module")
+def scene_config() -> dict:
+    """The resolved config of a goblet run with the scene switched on."""
+    from quatgrasp.experiment.config import Config
+    from quatgrasp.objects import bundled_object
+
+    return Config.model_validate({"name": "scene", "object": {"mesh": str(bundled_object("goblet_tall"))},
+                                  "log": {"scene": True}}).resolved()
+
+
+@pytest.fixture(scope="module")
+def scene(scene_config: dict):
+    from quatgrasp.experiment.foxglove_scene import FoxgloveScene
+
+    return FoxgloveScene.from_config(scene_config)
+
+
+def scene_record(iteration: int) -> dict:
+    """An SDH evaluation with its fingers half closed and two contacts."""
+    item = record(0, iteration, 3.2)
+    item["finger_joints"] = {"knuckle": 1.57, "knuckle_mirror": 1.57, "thumb_proximal": -0.6, "thumb_distal": 0.3,
+                             "finger2_proximal": 0.5, "finger2_distal": 0.2, "finger3_proximal": 0.4,
+                             "finger3_distal": 0.1}
+    item["contacts"] = [{"point": [0.03, 0.0, 0.2], "normal": [-1.0, 0.0, 0.0], "mu": 0.8},
+                        {"point": [-0.03, 0.01, 0.2], "normal": [0.6, 0.8, 0.0], "mu": 0.8}]
+    return item
+
+
+def logged_scene(path: Path) -> dict[str, list]:
+    """Every scene message of a log, decoded with the message classes built from the log's own schema
+    records (their FileDescriptorSets), as Foxglove decodes protobuf channels; by topic, in order."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    decoded: dict[str, list] = {}
+    with open(path, "rb") as stream:
+        for schema, channel, message in make_reader(stream).iter_messages(log_time_order=False):
+            if channel.message_encoding != "protobuf":
+                continue
+            assert schema.encoding == "protobuf"
+            files = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
+            pool = descriptor_pool.DescriptorPool()
+            for file in files.file:
+                pool.Add(file)
+            message_class = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+            decoded.setdefault(channel.topic, []).append((schema.name, message_class.FromString(message.data)))
+    return decoded
+
+
+def test_scene_messages_decode_against_foxglove_schemas_and_name_object_and_hand(
+        tmp_path: Path, scene_config: dict, scene) -> None:
+    from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+
+    from quatgrasp.experiment.foxglove_scene import SCENE_TOPIC, TRANSFORMS_TOPIC, file_descriptor_set
+
+    path = tmp_path / "evaluations.mcap"
+    records = [scene_record(1), scene_record(2)]
+    records[1]["contacts"] = []
+    with EvaluationLog(path, scene_config) as log:
+        for item in records:
+            log.write(item)
+    assert read_evaluations(path)[0] == records  # the evaluations are untouched
+    with open(path, "rb") as stream:
+        schemas = {schema.name: schema.data for schema in make_reader(stream).get_summary().schemas.values()}
+    # the logged schemas are Foxglove's published definitions, as its protobuf package holds them
+    assert schemas["foxglove.SceneUpdate"] == file_descriptor_set(SceneUpdate)
+    assert schemas["foxglove.FrameTransforms"] == file_descriptor_set(FrameTransforms)
+    decoded = logged_scene(path)
+    updates, transforms = decoded[SCENE_TOPIC], decoded[TRANSFORMS_TOPIC]
+    assert {name for name, _ in updates} == {"foxglove.SceneUpdate"} and len(updates) == 1 + len(records)
+    assert {name for name, _ in transforms} == {"foxglove.FrameTransforms"} and len(transforms) == len(records)
+    static = {entity.id: entity for entity in updates[0][1].entities}
+    hand_bodies = [scene.frame_of(body) for body in scene.hand_bodies]
+    assert {"object", "table", *hand_bodies} == set(static) and len(hand_bodies) == 10
+    mesh = static["object"].triangles[0]
+    assert len(mesh.points) == len(scene.mesh_vertices) and len(mesh.indices) == 3 * len(scene.mesh_faces)
+    assert static["object"].frame_id == "object"
+    drawn = sum(len(e.cubes) + len(e.cylinders) for name, e in static.items() if name.startswith("hand/"))
+    visual = int(np.sum((scene.model.geom_group == 2) & np.isin(scene.model.geom_bodyid, scene.hand_bodies)))
+    assert drawn == visual > 10  # every visual geom of the SDH (boxes and cylinders) is drawn
+    assert all(c.bottom_scale == 1.0 and c.top_scale == 1.0 for e in static.values() for c in e.cylinders)
+    for (_, frames), item in zip(transforms, records):
+        children = [t.child_frame_id for t in frames.transforms]
+        assert sorted(children) == sorted(hand_bodies)
+        root = frames.transforms[0]
+        assert root.parent_frame_id == "object"
+        assert [root.translation.x, root.translation.y, root.translation.z] == item["flange_pos"]
+        w, x, y, z = item["flange_quat"]
+        assert [root.rotation.x, root.rotation.y, root.rotation.z, root.rotation.w] == [x, y, z, w]
+    contacts = [update.entities[0] for _, update in updates[1:]]
+    assert [entity.id for entity in contacts] == ["contacts", "contacts"]
+    assert [len(entity.arrows) for entity in contacts] == [2, 0]  # the second update clears the arrows
+    assert {kv.key: kv.value for kv in contacts[0].metadata}["iteration"] == "1"
+    for arrow, contact in zip(contacts[0].arrows, records[0]["contacts"]):
+        q = arrow.pose.orientation
+        along = np.array([1 - 2 * (q.y**2 + q.z**2), 2 * (q.x * q.y + q.w * q.z), 2 * (q.x * q.z - q.w * q.y)])
+        tail = np.array([arrow.pose.position.x, arrow.pose.position.y, arrow.pose.position.z])
+        tip = tail + (arrow.shaft_length + arrow.head_length) * along
+        np.testing.assert_allclose(tip, contact["point"], atol=1e-12)  # each arrow ends at its contact point
+        np.testing.assert_allclose(along, np.array(contact["normal"]) / np.linalg.norm(contact["normal"]),
+                                   atol=1e-12)  # pointing into the object
+
+
+def _compose(position: np.ndarray, xyzw: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """`point` moved by the pose (position, quaternion x, y, z, w)."""
+    import mujoco
+
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, np.array([xyzw[3], *xyzw[:3]]))
+    return rotation.reshape(3, 3) @ point + position
+
+
+def test_scene_poses_the_hand_where_the_simulator_has_it(scene_config: dict, scene) -> None:
+    """Every hand geom placed through the logged frames lands where MuJoCo has it for that evaluation:
+    the flange pose and finger joints of a real simulated grasp, replayed by the simulator."""
+    from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+
+    from quatgrasp.experiment.tasks import build_simulator
+
+    simulator = build_simulator(scene_config)
+    rim_point = np.array([0.030212156, -0.012514285, 0.209908247])
+    quaternion = np.array([0.33390841, -0.35649327, 0.54342231, 0.68272242])
+    result = simulator.evaluate(rim_point, quaternion).to_dict()
+    assert result["status"] == "success"
+    data = simulator.final_state(rim_point, quaternion, stage="closed")
+    item = {**record(0, 1, result["objective"]), **{k: result[k] for k in ("flange_pos", "flange_quat",
+                                                                             "finger_joints")}}
+    frames = FrameTransforms.FromString(scene.evaluation_messages(item, 0)[0])
+    poses = {t.child_frame_id: (np.array([t.translation.x, t.translation.y, t.translation.z]),
+                                np.array([t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w]))
+             for t in frames.transforms}
+    root = scene.frame_of(scene.hand_root)
+    static = {e.id: e for e in SceneUpdate.FromString(scene.static_update(0)).entities}
+    # the simulator's world is the object frame moved to the object's rest pose
+    rest = simulator._object_rest
+    rest_rotation = np.zeros(9)
+    import mujoco
+
+    mujoco.mju_quat2Mat(rest_rotation, rest[3:])
+    checked = 0
+    for geom in np.flatnonzero(simulator.model.geom_group == 2):
+        body = int(simulator.model.geom_bodyid[geom])
+        frame = scene.frame_of(body)
+        primitive = [p for p in (*static[frame].cubes, *static[frame].cylinders)
+                     if np.allclose([p.pose.position.x, p.pose.position.y, p.pose.position.z],
+                                    simulator.model.geom_pos[geom])]
+        assert primitive, f"geom {geom} of {frame} is drawn"
+        local = simulator.model.geom_pos[geom]
+        in_root = local if frame == root else _compose(*poses[frame], local)
+        logged = _compose(*poses[root], in_root)
+        simulated = rest_rotation.reshape(3, 3).T @ (data.geom_xpos[geom] - rest[:3])
+        np.testing.assert_allclose(logged, simulated, atol=2e-3)  # the weld holds the flange within mm
+        checked += 1
+    assert checked > 10
+
+
+def test_scene_log_is_crash_safe(tmp_path: Path, scene_config: dict, scene) -> None:
+    """Cut anywhere, a log with the scene still salvages a prefix of its evaluations."""
+    path = tmp_path / "evaluations.mcap"
+    records = [scene_record(iteration) for iteration in range(1, 5)]
+    with EvaluationLog(path, scene_config, scene=scene) as log:
+        for item in records:
+            log.write(item)
+    data = path.read_bytes()
+    torn = tmp_path / "torn.mcap"
+    counts = []
+    for cut in range(len(data) - 1, 0, -997):
+        torn.write_bytes(data[:cut])
+        salvaged, complete = read_evaluations(torn)
+        assert not complete and salvaged == records[: len(salvaged)]
+        counts.append(len(salvaged))
+    assert max(counts) == len(records) and min(counts) == 0
+
+
+def test_scene_is_off_by_default(tmp_path: Path, scene_config: dict) -> None:
+    from quatgrasp.experiment.config import Config
+
+    default = Config.model_validate({"name": "x", "object": {"mesh": scene_config["object"]["mesh"]}}).resolved()
+    assert default["log"] == {"scene": False}
+    path = tmp_path / "evaluations.mcap"
+    with EvaluationLog(path, default) as log:
+        log.write(scene_record(1))
+    assert logged_scene(path) == {}

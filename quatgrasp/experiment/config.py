@@ -149,6 +149,16 @@ class RobustnessConfig(_Section):
     friction_scale: float = Field(0.3, ge=0, lt=1)
 
 
+class LogConfig(_Section):
+    """What the run's MCAP log holds beyond the evaluations.
+
+    `scene: true` adds the run as a Foxglove 3-D scene (object, table, hand posed per evaluation, contacts
+    as arrows); off by default, as it more than doubles the log (docs/viewing.md has the numbers).
+    """
+
+    scene: bool = False
+
+
 class Config(_Section):
     """A whole experiment. Defaults follow the paper: 5 rim points, 300 evaluations, BaMSOO, SDH PAR."""
 
@@ -159,6 +169,7 @@ class Config(_Section):
     optimizer: OptimizerConfig = Field(default_factory=OptimizerConfig)
     sim: dict[str, Any] = Field(default_factory=dict, validate_default=True)
     robustness: RobustnessConfig = Field(default_factory=RobustnessConfig)
+    log: LogConfig = Field(default_factory=LogConfig)
 
     @field_validator("sim", mode="after")
     @classmethod

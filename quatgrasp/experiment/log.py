@@ -1,4 +1,5 @@
-"""The run's MCAP log: one JSON message per evaluation, the gripper pose for Foxglove, the config as metadata.
+"""The run's MCAP log: one JSON message per evaluation, the gripper pose for Foxglove, the config as metadata,
+and with `log.scene` on, the run as a Foxglove 3-D scene (quatgrasp.experiment.foxglove_scene).
 
 Crash safety (DESIGN.md section 7): the writer keeps its open chunk in memory, so every evaluation is
 flushed as its own chunk and the file is finished in `finally`. An unfinished file (kill -9) cannot be read
@@ -14,7 +15,7 @@ import struct
 import time
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
@@ -22,6 +23,9 @@ from mcap.writer import CompressionType, Writer
 
 from quatgrasp import RESULTS_VERSION, __version__
 from quatgrasp.errors import InputError
+
+if TYPE_CHECKING:
+    from quatgrasp.experiment.foxglove_scene import FoxgloveScene
 
 EVALUATION_TOPIC = "/quatgrasp/evaluation"
 EVALUATION_SCHEMA_NAME = "quatgrasp.Evaluation"
@@ -138,10 +142,19 @@ def pose_message(record: dict[str, Any], log_time_ns: int) -> dict[str, Any] | N
 
 
 class EvaluationLog:
-    """Writes `evaluations.mcap`; use as a context manager so the file is finished even on errors."""
+    """Writes `evaluations.mcap`; use as a context manager so the file is finished even on errors.
 
-    def __init__(self, path: Path, resolved_config: dict[str, Any]) -> None:
+    With `scene` (or, when it is None, `log.scene: true` in the config) every evaluation also poses the
+    hand in a Foxglove 3-D scene of the object, table and hand, written once when the log opens.
+    """
+
+    def __init__(self, path: Path, resolved_config: dict[str, Any], scene: FoxgloveScene | None = None) -> None:
         self.path = Path(path)
+        if scene is None and (resolved_config.get("log") or {}).get("scene"):
+            from quatgrasp.experiment.foxglove_scene import FoxgloveScene
+
+            scene = FoxgloveScene.from_config(resolved_config)
+        self._scene = scene
         self._stream = open(self.path, "wb")
         self._writer = Writer(self._stream, compression=CompressionType.NONE)
         self._writer.start(profile="", library=f"quatgrasp {__version__}")
@@ -155,9 +168,24 @@ class EvaluationLog:
         self._robustness_channel = self._writer.register_channel(ROBUSTNESS_TOPIC, "json", robustness_schema)
         self._writer.add_metadata(CONFIG_METADATA, {"config": json.dumps(resolved_config, sort_keys=True),
                                                     "results_version": str(RESULTS_VERSION)})
-        self._writer.flush()
         self._sequence = 0
+        if scene is not None:
+            self._register_scene(scene)
+        self._writer.flush()
         self._closed = False
+
+    def _register_scene(self, scene: FoxgloveScene) -> None:
+        """The scene's protobuf channels, and its object, table and hand written once."""
+        from quatgrasp.experiment.foxglove_scene import SCENE_TOPIC, TRANSFORMS_TOPIC, file_descriptor_set
+
+        channels = {}
+        for topic, message_class in ((SCENE_TOPIC, scene.SceneUpdate), (TRANSFORMS_TOPIC, scene.FrameTransforms)):
+            schema = self._writer.register_schema(message_class.DESCRIPTOR.full_name, "protobuf",
+                                                  file_descriptor_set(message_class))
+            channels[topic] = self._writer.register_channel(topic, "protobuf", schema)
+        self._scene_channel, self._transforms_channel = channels[SCENE_TOPIC], channels[TRANSFORMS_TOPIC]
+        log_time = time.time_ns()
+        self._writer.add_message(self._scene_channel, log_time, scene.static_update(log_time), log_time, 0)
 
     def write(self, record: dict[str, Any]) -> None:
         """Append one evaluation record (and its gripper pose) and flush it to disk."""
@@ -169,6 +197,11 @@ class EvaluationLog:
         if pose is not None:
             self._writer.add_message(self._pose_channel, log_time, json.dumps(pose).encode(), log_time,
                                      self._sequence)
+        scene = self._scene.evaluation_messages(record, log_time) if self._scene is not None else None
+        if scene is not None:
+            transforms, contacts = scene
+            self._writer.add_message(self._transforms_channel, log_time, transforms, log_time, self._sequence)
+            self._writer.add_message(self._scene_channel, log_time, contacts, log_time, self._sequence)
         self._writer.flush()
 
     def write_robustness(self, record: dict[str, Any]) -> None:
