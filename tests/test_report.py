@@ -29,6 +29,8 @@ from quatgrasp.report.data import recompute_summary
 from quatgrasp.report.render import (
     BACKGROUND_RGB,
     HAND_REACH,
+    SHALLOWEST_ELEVATION,
+    STEEPEST_ELEVATION,
     GraspScene,
     MujocoRenderer,
     View,
@@ -247,8 +249,9 @@ def tiny_view(scene: GraspScene) -> View:
     """The report's close-up of the tiny scene: aimed at the contacts' centroid, from the side."""
     focus = np.mean([c["point"] for c in scene.contacts], axis=0)
     hand_geoms = np.flatnonzero(scene.model.geom_bodyid == scene.model.body("hand").id)
+    # the fingers sit at x = +-0.026 and close along x; the side axis is y
     return grasp_view(focus, hand_radius(scene.model, scene.data, hand_geoms, focus), np.array([0.0, 1.0, 0.0]),
-                      np.array([0.0, 0.0, 0.03]))
+                      np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 0.03]))
 
 
 def test_close_up_aims_at_the_contacts_from_the_side_at_the_hands_extent(tiny_scene: GraspScene) -> None:
@@ -258,10 +261,31 @@ def test_close_up_aims_at_the_contacts_from_the_side_at_the_hands_extent(tiny_sc
     reach = hand_radius(tiny_scene.model, tiny_scene.data,
                         np.flatnonzero(tiny_scene.model.geom_bodyid == tiny_scene.model.body("hand").id), view.lookat)
     assert reach == pytest.approx(0.07 + np.sqrt(0.03**2 + 0.03**2 + 0.01**2))
-    assert abs(abs(view.azimuth) - 90.0) < 1e-9  # along the side axis (y), laid flat
-    assert -45.0 < view.elevation < -10.0  # from the side, a little from above
-    wider = grasp_view(np.array(view.lookat), 2 * reach, np.array([0.0, 1.0, 0.0]), np.zeros(3))
+    assert abs(abs(view.azimuth) - 90.0) < 1e-9  # along the side axis (y)
+    assert view.elevation == -SHALLOWEST_ELEVATION  # a hand straight down: tilted up just enough
+    wider = grasp_view(np.array(view.lookat), 2 * reach, np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0]),
+                       np.zeros(3))
     assert reach > 0.2 * HAND_REACH and wider.distance == pytest.approx(2 * view.distance)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(lambda q: np.linalg.norm(q) > 0.1))
+def test_close_up_camera_stays_above_the_floor_and_off_the_palms_back(quaternion: list[float]) -> None:
+    """For any hand orientation the close-up camera is above the horizon, within the elevation band, and
+    never looks from behind the palm (along the approach)."""
+    from quatgrasp.geometry.s3 import quat_to_matrix
+
+    flange = quat_to_matrix(np.asarray(quaternion) / np.linalg.norm(quaternion))
+    side, closing, approach = flange[:, 0], flange[:, 1], flange[:, 2]
+    view = grasp_view(np.zeros(3), 0.1, side, closing, np.array([0.0, 0.0, -0.1]))
+    elevation, azimuth = np.radians(view.elevation), np.radians(view.azimuth)
+    to_camera = -np.array([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth),
+                           np.sin(elevation)])
+    assert SHALLOWEST_ELEVATION - 1e-9 <= -view.elevation <= STEEPEST_ELEVATION + 1e-9
+    assert float(to_camera @ -approach) < 0.5  # the palm's back is not towards the camera
+    if abs(approach[2]) < np.cos(np.radians(SHALLOWEST_ELEVATION + 5.0)):
+        # the plane square to the approach reaches the band: the camera looks square to the approach
+        assert abs(float(to_camera @ approach)) < np.sin(np.radians(2.0))
 
 
 def test_near_white_fraction_counts_pixels_white_in_every_channel() -> None:

@@ -142,9 +142,9 @@ def replay_scene(simulator: Any, record: dict[str, Any], rim_point: np.ndarray,
     points = [c["point"] for c in contacts]
     focus = np.mean(points, axis=0) if points else rotation @ np.asarray(rim_point, dtype=float) + position
     center = rotation @ np.asarray(simulator.obj.center_of_mass, dtype=float) + position
-    side_axis = data.xmat[index.hand_body].reshape(3, 3)[:, 0]
+    flange = data.xmat[index.hand_body].reshape(3, 3)
     reach = hand_radius(simulator.model, data, index.hand_collision_geoms, focus)
-    return GraspScene(simulator.model, data, contacts), grasp_view(focus, reach, side_axis, center)
+    return GraspScene(simulator.model, data, contacts), grasp_view(focus, reach, flange[:, 0], flange[:, 1], center)
 
 
 def simulate_best_grasps(run: RunData) -> BestGrasps | None:

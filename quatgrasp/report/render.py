@@ -38,6 +38,8 @@ FLOOR_HALF_WIDTH = 2.0  # m, the matplotlib renderer's floor (MuJoCo's table pla
 BACKGROUND_RGB = (0.80, 0.84, 0.88)  # the matplotlib renderer's sky: light, but not near-white
 NEAR_WHITE = 235  # an 8-bit pixel whose every channel is at least this counts as near-white
 CLOSE_UP_ELEVATION = -28.0  # degrees: a close-up looks from the side and from above, the horizon out of frame
+SHALLOWEST_ELEVATION = 15.0  # degrees above the horizon a close-up's camera stands at least
+STEEPEST_ELEVATION = 75.0  # and at most
 FOVY_DEGREES = 45.0  # MuJoCo's default vertical field of view of the free camera
 
 
@@ -80,30 +82,41 @@ def near_white_fraction(image: np.ndarray, threshold: int = NEAR_WHITE) -> float
     return float(np.all(image[..., :3] >= threshold, axis=-1).mean())
 
 
-def grasp_view(focus: np.ndarray, reach: float, side_axis: np.ndarray, object_center: np.ndarray,
-               fovy_degrees: float = FOVY_DEGREES) -> View:
-    """A close-up of one grasp from the side, aimed at `focus` (the contacts' centroid).
+def grasp_view(focus: np.ndarray, reach: float, side_axis: np.ndarray, closing_axis: np.ndarray,
+               object_center: np.ndarray, fovy_degrees: float = FOVY_DEGREES) -> View:
+    """A close-up of one grasp from the side of the hand, aimed at `focus` (the contacts' centroid).
 
-    `reach` is how far the hand's geoms reach from `focus` (`hand_radius`); the camera stands where a sphere of
-    that radius about half fills the picture, so the pads and the rim between them are large and the
-    rest of the hand still says where it comes from. `side_axis` is the flange axis across the closing
-    fingers (x for the SDH and the parallel jaw, whose fingers close along y): seen along it, both
-    fingers and the wall between them are side by side. It is laid flat (a close-up looks from the
-    side, CLOSE_UP_ELEVATION from above), and of its two directions the camera takes the one farther
-    from the object's centre, outside the object.
+    `reach` is how far the hand's geoms reach from `focus` (`hand_radius`); the camera stands where a
+    sphere of that radius about fills the picture, so the pads and the rim between them are large and the
+    rest of the hand still says where it comes from.
+
+    `side_axis` and `closing_axis` are the flange axes across and along the closing fingers (x and y for
+    the SDH and the parallel jaw). The camera looks from a direction in their plane, square to the
+    approach, so never from behind the palm or into it: as close to the side axis as it can (seen along
+    it, both fingers and the wall between them are side by side) and as close to CLOSE_UP_ELEVATION
+    above the horizon as it can, each degree off costing as much as losing 1/90 of the side view. Where
+    that plane has no direction from above (a hand coming straight down), the view is tilted up into the
+    band [SHALLOWEST_ELEVATION, STEEPEST_ELEVATION], so the camera stays above the floor; on ties the
+    camera takes the side farther from the object's centre, outside the object.
     """
-    focus, side_axis, object_center = (np.asarray(v, dtype=float) for v in (focus, side_axis, object_center))
+    focus, object_center = np.asarray(focus, dtype=float), np.asarray(object_center, dtype=float)
+    side, closing = (np.asarray(v, dtype=float) / max(float(np.linalg.norm(v)), 1e-12)
+                     for v in (side_axis, closing_axis))
     distance = 0.65 * max(float(reach), 0.2 * HAND_REACH) / np.tan(np.radians(fovy_degrees) / 2)
-    flat = np.array([side_axis[0], side_axis[1], 0.0])
-    if np.linalg.norm(flat) < 0.2:  # the side axis is nearly vertical: look from the object's centre outwards
-        flat = np.array([focus[0] - object_center[0], focus[1] - object_center[1], 0.0])
-    if np.linalg.norm(flat) < 1e-9:
-        flat = np.array([1.0, 0.0, 0.0])
-    flat /= np.linalg.norm(flat)
-    away = max((flat, -flat), key=lambda d: float(np.linalg.norm((focus + distance * d - object_center)[:2])))
+    angles = np.radians(np.arange(-180.0, 180.0, 2.0))
+    directions = np.cos(angles)[:, None] * side + np.sin(angles)[:, None] * closing  # from the focus to the camera
+    elevations = np.degrees(np.arcsin(np.clip(directions[:, 2], -1.0, 1.0)))
+    kept = np.clip(elevations, SHALLOWEST_ELEVATION, STEEPEST_ELEVATION)
+    outside = np.linalg.norm((focus + distance * directions - object_center)[:, :2], axis=1) / distance
+    score = (np.abs(np.cos(angles)) - np.abs(kept - abs(CLOSE_UP_ELEVATION)) / 90.0
+             - 2.0 * np.abs(kept - elevations) / 90.0 + 0.01 * outside)
+    best = int(np.argmax(score))
+    flat = directions[best, :2]
+    if np.linalg.norm(flat) < 1e-6:
+        flat = side[:2] if np.linalg.norm(side[:2]) > 1e-6 else np.array([1.0, 0.0])
     # MuJoCo's azimuth and elevation name the direction the camera looks in, from the camera to `focus`
-    azimuth = float(np.degrees(np.arctan2(-away[1], -away[0])))
-    return View(tuple(focus), distance, azimuth, CLOSE_UP_ELEVATION)
+    azimuth = float(np.degrees(np.arctan2(-flat[1], -flat[0])))
+    return View(tuple(focus), distance, azimuth, -float(kept[best]))
 
 
 def hand_radius(model: mujoco.MjModel, data: mujoco.MjData, geoms: np.ndarray, focus: np.ndarray) -> float:
