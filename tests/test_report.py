@@ -400,6 +400,24 @@ def test_real_run_report_renders_every_best_grasp(real_run: Path) -> None:
         assert status in result.stdout and status in page
     grasp = np.asarray(Image.open(real_run / "report" / "grasp_rim0.png").convert("RGB"))
     assert grasp.std() > 10  # a picture, not a blank frame
+    for name in ("grasp_rim0.png", "grasp_rim1.png", "overview.png"):
+        assert near_white_fraction(np.asarray(Image.open(real_run / "report" / name).convert("RGB"))) <= 0.5
+    assert (real_run / "report" / "epsilon.png").is_file()
+    grid = re.search(r'<h2>Best grasps</h2>.*?<div class="grid">(.*?)</div>', page, re.S)
+    assert grid is not None and grid.group(1).count("<figure>") == 2  # the close-ups side by side
+
+
+def test_best_so_far_epsilon_follows_the_best_objective() -> None:
+    """The epsilon of the best grasp so far: NaN until the best is a success, then that grasp's epsilon,
+    even when a later, better-scored grasp has a smaller one (a higher band)."""
+    from quatgrasp.report.plots import best_so_far_epsilon
+
+    rows = [{"objective": -2.0, "status": "collision_initially", "epsilon": 0.0},
+            {"objective": 2.6, "status": "success", "epsilon": 0.03},
+            {"objective": 2.5, "status": "success", "epsilon": 0.05},  # worse objective: not the best
+            {"objective": 3.4, "status": "success", "epsilon": 0.004},  # the rim band, weaker grasp
+            {"objective": 3.4, "status": "success", "epsilon": 0.009}]  # a tie: the earliest stays
+    np.testing.assert_array_equal(best_so_far_epsilon(rows), [np.nan, 0.03, 0.03, 0.004, 0.004])
 
 
 def test_real_run_killed_is_reported_incomplete(real_run: Path, tmp_path: Path) -> None:
