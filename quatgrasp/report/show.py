@@ -158,5 +158,5 @@ def show_command(
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(png_bytes(rgb))
     except OSError as error:
-        raise InputError(f"--image {path}: cannot write ({error.strerror or error})") from error
+        raise InputError(f"{path}: cannot write the picture ({error.strerror or error})") from error
     print(path)
