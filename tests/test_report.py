@@ -268,7 +268,7 @@ def test_close_up_aims_at_the_contacts_from_the_side_at_the_hands_extent(tiny_sc
     assert reach > 0.2 * HAND_REACH and wider.distance == pytest.approx(2 * view.distance)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(lambda q: np.linalg.norm(q) > 0.1))
 def test_close_up_camera_stays_above_the_floor_and_off_the_palms_back(quaternion: list[float]) -> None:
     """For any hand orientation the close-up camera is above the horizon, within the elevation band, and
@@ -285,7 +285,7 @@ def test_close_up_camera_stays_above_the_floor_and_off_the_palms_back(quaternion
     assert float(to_camera @ -approach) < 0.5  # the palm's back is not towards the camera
     if abs(approach[2]) < np.cos(np.radians(SHALLOWEST_ELEVATION + 5.0)):
         # the plane square to the approach reaches the band: the camera looks square to the approach
-        assert abs(float(to_camera @ approach)) < np.sin(np.radians(2.0))
+        assert abs(float(to_camera @ approach)) < 1e-9
 
 
 def test_near_white_fraction_counts_pixels_white_in_every_channel() -> None:

@@ -94,10 +94,11 @@ def grasp_view(focus: np.ndarray, reach: float, side_axis: np.ndarray, closing_a
     the SDH and the parallel jaw). The camera looks from a direction in their plane, square to the
     approach, so never from behind the palm or into it: as close to the side axis as it can (seen along
     it, both fingers and the wall between them are side by side) and as close to CLOSE_UP_ELEVATION
-    above the horizon as it can, each degree off costing as much as losing 1/90 of the side view. Where
-    that plane has no direction from above (a hand coming straight down), the view is tilted up into the
-    band [SHALLOWEST_ELEVATION, STEEPEST_ELEVATION], so the camera stays above the floor; on ties the
-    camera takes the side farther from the object's centre, outside the object.
+    above the horizon as it can, each degree off costing as much as losing 1/90 of the side view, within
+    the band [SHALLOWEST_ELEVATION, STEEPEST_ELEVATION] above the horizon. Where that plane has no
+    direction in the band (a hand coming nearly straight down), the nearest one is tilted into it, so the
+    camera stays above the floor; on ties the camera takes the side farther from the object's centre,
+    outside the object.
     """
     focus, object_center = np.asarray(focus, dtype=float), np.asarray(object_center, dtype=float)
     side, closing = (np.asarray(v, dtype=float) / max(float(np.linalg.norm(v)), 1e-12)
@@ -110,6 +111,9 @@ def grasp_view(focus: np.ndarray, reach: float, side_axis: np.ndarray, closing_a
     outside = np.linalg.norm((focus + distance * directions - object_center)[:, :2], axis=1) / distance
     score = (np.abs(np.cos(angles)) - np.abs(kept - abs(CLOSE_UP_ELEVATION)) / 90.0
              - 2.0 * np.abs(kept - elevations) / 90.0 + 0.01 * outside)
+    in_band = kept == elevations
+    if in_band.any():  # a direction square to the approach within the band always wins over a tilted one
+        score[~in_band] = -np.inf
     best = int(np.argmax(score))
     flat = directions[best, :2]
     if np.linalg.norm(flat) < 1e-6:
