@@ -1,7 +1,7 @@
 """The run's MCAP log: one JSON message per evaluation, the gripper pose for Foxglove, the config as metadata,
 and with `log.scene` on, the run as a Foxglove 3-D scene (quatgrasp.experiment.foxglove_scene).
 
-Crash safety (DESIGN.md section 7): the writer keeps its open chunk in memory, so every evaluation is
+Crash safety: the writer keeps its open chunk in memory, so every evaluation is
 flushed as its own chunk and the file is finished in `finally`. An unfinished file (kill -9) cannot be read
 by the seeking reader; `read_evaluations` then salvages every complete chunk with the non-seeking reader.
 The log is marked complete (metadata `quatgrasp.run`) only when every rim point used its whole budget.
