@@ -27,13 +27,19 @@ from quatgrasp.experiment.summary import summarize, write_summary
 from quatgrasp.report import load_run, write_run_report
 from quatgrasp.report.data import recompute_summary
 from quatgrasp.report.render import (
+    BACKGROUND_RGB,
+    HAND_REACH,
+    SHALLOWEST_ELEVATION,
+    STEEPEST_ELEVATION,
     GraspScene,
     MujocoRenderer,
     View,
     coarse_mesh,
     composite_by_depth,
     grasp_view,
+    hand_radius,
     hand_triangles,
+    near_white_fraction,
     primitive_triangles,
     render_matplotlib,
 )
@@ -239,14 +245,80 @@ def box_triangles() -> np.ndarray:
     return primitive_triangles(int(mujoco.mjtGeom.mjGEOM_BOX), np.array([0.02, 0.02, 0.03])) + [0, 0, 0.03]
 
 
+def tiny_view(scene: GraspScene) -> View:
+    """The report's close-up of the tiny scene: aimed at the contacts' centroid, from the side."""
+    focus = np.mean([c["point"] for c in scene.contacts], axis=0)
+    hand_geoms = np.flatnonzero(scene.model.geom_bodyid == scene.model.body("hand").id)
+    # the fingers sit at x = +-0.026 and close along x; the side axis is y
+    return grasp_view(focus, hand_radius(scene.model, scene.data, hand_geoms, focus), np.array([0.0, 1.0, 0.0]),
+                      np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 0.03]))
+
+
+def test_close_up_aims_at_the_contacts_from_the_side_at_the_hands_extent(tiny_scene: GraspScene) -> None:
+    view = tiny_view(tiny_scene)
+    np.testing.assert_allclose(view.lookat, [0.0, 0.0, 0.05])
+    # the farthest geom is the palm box: 0.07 m above the centroid, bounding radius its half-diagonal
+    reach = hand_radius(tiny_scene.model, tiny_scene.data,
+                        np.flatnonzero(tiny_scene.model.geom_bodyid == tiny_scene.model.body("hand").id), view.lookat)
+    assert reach == pytest.approx(0.07 + np.sqrt(0.03**2 + 0.03**2 + 0.01**2))
+    assert abs(abs(view.azimuth) - 90.0) < 1e-9  # along the side axis (y)
+    assert view.elevation == -SHALLOWEST_ELEVATION  # a hand straight down: tilted up just enough
+    wider = grasp_view(np.array(view.lookat), 2 * reach, np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0]),
+                       np.zeros(3))
+    assert reach > 0.2 * HAND_REACH and wider.distance == pytest.approx(2 * view.distance)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(lambda q: np.linalg.norm(q) > 0.1))
+def test_close_up_camera_stays_above_the_floor_and_off_the_palms_back(quaternion: list[float]) -> None:
+    """For any hand orientation the close-up camera is above the horizon, within the elevation band, and
+    never looks from behind the palm (along the approach)."""
+    from quatgrasp.geometry.s3 import quat_to_matrix
+
+    flange = quat_to_matrix(np.asarray(quaternion) / np.linalg.norm(quaternion))
+    side, closing, approach = flange[:, 0], flange[:, 1], flange[:, 2]
+    view = grasp_view(np.zeros(3), 0.1, side, closing, np.array([0.0, 0.0, -0.1]))
+    elevation, azimuth = np.radians(view.elevation), np.radians(view.azimuth)
+    to_camera = -np.array([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth),
+                           np.sin(elevation)])
+    assert SHALLOWEST_ELEVATION - 1e-9 <= -view.elevation <= STEEPEST_ELEVATION + 1e-9
+    assert float(to_camera @ -approach) < 0.5  # the palm's back is not towards the camera
+    if abs(approach[2]) < np.cos(np.radians(SHALLOWEST_ELEVATION + 5.0)):
+        # the plane square to the approach reaches the band: the camera looks square to the approach
+        assert abs(float(to_camera @ approach)) < 1e-9
+
+
+def test_near_white_fraction_counts_pixels_white_in_every_channel() -> None:
+    image = np.zeros((4, 10, 3), np.uint8)
+    image[:, :3] = 255  # 30 % white
+    image[:, 3, :2] = 255  # yellow: not white
+    assert near_white_fraction(image) == pytest.approx(0.3)
+    assert near_white_fraction(np.full((2, 2, 3), 240, np.uint8)) == 1.0
+
+
+def test_both_renderers_keep_pictures_at_most_half_near_white(tiny_scene: GraspScene) -> None:
+    """The tiny scene's table is near-white in its MJCF: the pictures paint it as a grey floor."""
+    view = tiny_view(tiny_scene)
+    image = render_matplotlib([tiny_scene], box_triangles(), view, width=320, height=240)
+    assert near_white_fraction(image) <= 0.5
+    try:
+        renderer = MujocoRenderer(tiny_scene.model, 320, 240)
+    except Exception as error:  # noqa: BLE001 - no GL here: the matplotlib half still ran
+        pytest.skip(f"no OpenGL context: {error}")
+    with renderer:
+        rgb, _ = renderer.render(tiny_scene, view)
+    assert near_white_fraction(rgb) <= 0.5
+    blue = (rgb[..., 2] > 120) & (rgb[..., 0] < 80)  # the object in OBJECT_RGBA
+    assert blue.mean() > 0.01
+
+
 def test_matplotlib_fallback_draws_hand_object_and_contacts(tiny_scene: GraspScene) -> None:
     hand, colors = hand_triangles(tiny_scene.model, tiny_scene.data)
     assert len(hand) > 0 and colors.shape == (len(hand), 4)
     assert hand[..., 2].min() == pytest.approx(0.12 - 0.07 - 0.006, abs=1e-9)  # fingertip capsule caps
-    view = grasp_view(np.array([0.02, 0.0, 0.05]), np.array([0.0, 0.0, 0.12]), np.array([0.0, 1.0, 0.0]), np.zeros(3))
-    image = render_matplotlib([tiny_scene], box_triangles(), view, width=320, height=240)
+    image = render_matplotlib([tiny_scene], box_triangles(), tiny_view(tiny_scene), width=320, height=240)
     assert image.shape == (240, 320, 3) and image.dtype == np.uint8
-    background = np.all(image == 255, axis=-1)
+    background = np.all(image == np.round(255 * np.array(BACKGROUND_RGB)), axis=-1)
     assert background.mean() < 0.97  # something was drawn
     red = (image[..., 0] > 180) & (image[..., 1] < 90) & (image[..., 2] < 90)
     blue = (image[..., 2] > 150) & (image[..., 0] < 120)
@@ -322,12 +394,30 @@ def test_real_run_report_renders_every_best_grasp(real_run: Path) -> None:
     result = invoke(str(real_run))
     assert result.exit_code == 0, result.output
     page = (real_run / "report" / "index.html").read_text()
-    assert len(embedded_pngs(page)) == 3 + 2 + 1  # plots, one grasp per rim point, the overview
+    assert len(embedded_pngs(page)) == 4 + 2 + 1  # plots, one grasp per rim point, the overview
     statuses = {row["status"] for row in json.loads((real_run / "summary.json").read_text())["rim_points"]}
     for status in statuses:
         assert status in result.stdout and status in page
     grasp = np.asarray(Image.open(real_run / "report" / "grasp_rim0.png").convert("RGB"))
     assert grasp.std() > 10  # a picture, not a blank frame
+    for name in ("grasp_rim0.png", "grasp_rim1.png", "overview.png"):
+        assert near_white_fraction(np.asarray(Image.open(real_run / "report" / name).convert("RGB"))) <= 0.5
+    assert (real_run / "report" / "epsilon.png").is_file()
+    grid = re.search(r'<h2>Best grasps</h2>.*?<div class="grid">(.*?)</div>', page, re.S)
+    assert grid is not None and grid.group(1).count("<figure>") == 2  # the close-ups side by side
+
+
+def test_best_so_far_epsilon_follows_the_best_objective() -> None:
+    """The epsilon of the best grasp so far: NaN until the best is a success, then that grasp's epsilon,
+    even when a later, better-scored grasp has a smaller one (a higher band)."""
+    from quatgrasp.report.plots import best_so_far_epsilon
+
+    rows = [{"objective": -2.0, "status": "collision_initially", "epsilon": 0.0},
+            {"objective": 2.6, "status": "success", "epsilon": 0.03},
+            {"objective": 2.5, "status": "success", "epsilon": 0.05},  # worse objective: not the best
+            {"objective": 3.4, "status": "success", "epsilon": 0.004},  # the rim band, weaker grasp
+            {"objective": 3.4, "status": "success", "epsilon": 0.009}]  # a tie: the earliest stays
+    np.testing.assert_array_equal(best_so_far_epsilon(rows), [np.nan, 0.03, 0.03, 0.004, 0.004])
 
 
 def test_real_run_killed_is_reported_incomplete(real_run: Path, tmp_path: Path) -> None:
@@ -379,7 +469,7 @@ def test_no_gl_context_falls_back_to_matplotlib(real_run: Path, tmp_path: Path) 
     fallback = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
     assert fallback.returncode == 0, fallback.stderr
     page = (tmp_path / "report" / "index.html").read_text()
-    assert "drawn with matplotlib instead" in page and len(embedded_pngs(page)) == 6
+    assert "drawn with matplotlib instead" in page and len(embedded_pngs(page)) == 7
     strict = subprocess.run(command + ["--renderer", "mujoco"], env=env, capture_output=True, text=True, timeout=300)
     assert strict.returncode == 2
     assert strict.stderr.strip().splitlines() == [strict.stderr.strip()] and "--renderer mujoco" in strict.stderr
