@@ -82,7 +82,7 @@ def test_stages_show_different_moments_of_one_episode(real_run: Path, tmp_path: 
 @pytest.mark.parametrize(("args", "named"), [
     (["--rim", "2"], "--rim 2"),
     (["--rim", "-1"], "--rim -1"),
-    (["--iteration", "5"], "--iteration 5"),
+    (["--iteration", "999"], "--iteration 999"),  # beyond every logged one, screened ones included
     (["--iteration", "0"], "--iteration 0"),
     (["--candidate", "0"], "--candidate 0"),
     (["--iteration", "1", "--candidate", "0"], "--iteration and --candidate"),
