@@ -19,4 +19,7 @@ __version__ = "0.1.0"
 # objective, epsilon, volume, contacts, poses) or an optimiser's sequence of asked orientations for the same
 # config and seed: physics, GWS, objective formula, optimisers. Pure speed changes that keep every record
 # identical do not bump it. Sweeps, `run --resume` and `study` refuse to mix results of different versions.
-RESULTS_VERSION: int = 1
+#   2: screening on by default (collision_initially orientations cost no budget), soft-finger GWS contacts
+#      (sim.contact_model: soft), the expanding-polytope epsilon, candidates re-ranked under perturbation
+#      (the robustness study is of the recommended grasp), and a shorter episode (no hold after the lift).
+RESULTS_VERSION: int = 2

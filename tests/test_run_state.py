@@ -9,6 +9,7 @@ import pytest
 
 from quatgrasp import RESULTS_VERSION
 from quatgrasp.errors import InputError
+from quatgrasp.experiment import run_state
 from quatgrasp.experiment.log import EvaluationLog, read_evaluations, read_robustness
 from quatgrasp.experiment.run_state import (LOG_FILE, RESUME_SUFFIX, RunSession, check_results_version, replay_of,
                                             run_results_version, simulated_count)
@@ -144,7 +145,12 @@ def test_a_run_folder_without_results_version_is_version_1(tmp_path: Path):
     assert read_results_version(tmp_path / LOG_FILE) == 1
     (tmp_path / "summary.json").write_text(json.dumps({"name": "session", "complete": True}))
     assert run_results_version(tmp_path) == 1
-    check_results_version(tmp_path, "never raised")
+    with pytest.MonkeyPatch.context() as patch:  # a quatgrasp that still makes version 1 accepts it
+        patch.setattr(run_state, "RESULTS_VERSION", 1)
+        check_results_version(tmp_path, "never raised")
+    if RESULTS_VERSION != 1:
+        with pytest.raises(InputError, match="made with results version 1"):
+            check_results_version(tmp_path, "start a new run")
 
 
 def test_a_run_folder_of_another_results_version_is_refused_naming_both_versions(tmp_path: Path):

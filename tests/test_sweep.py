@@ -404,4 +404,8 @@ def test_a_sweep_refuses_run_folders_of_another_results_version_before_writing(t
     del summary["results_version"]                                       # as every run made before the field
     (first / "summary.json").write_text(json.dumps(summary))
     again = invoke("sweep", sweep, "--out", tmp_path / "out", "--jobs", "1")
-    assert again.exit_code == 0 and "2 already finished, 0 to run" in again.output
+    if RESULTS_VERSION == 1:                                              # missing means 1
+        assert again.exit_code == 0 and "2 already finished, 0 to run" in again.output
+    else:                                                                 # its log still says which version
+        assert again.exit_code == 2 and "summary.json says 1" in again.output
+        assert f"evaluations.mcap says {RESULTS_VERSION}" in again.output
