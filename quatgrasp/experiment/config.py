@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import hashlib
 import json
 import re
@@ -19,6 +20,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 from quatgrasp.errors import InputError
+from quatgrasp.resources import models_dir
 
 # Keys holding file paths, as dotted locations; their values are made absolute while loading.
 PATH_KEYS = ("object.mesh", "gripper.model")
@@ -187,9 +189,75 @@ class Config(_Section):
 
 
 def config_digest(resolved: dict[str, Any]) -> str:
-    """12 hex digits of SHA-256 over the canonical JSON of a resolved config (key order does not matter)."""
-    canonical = json.dumps(resolved, sort_keys=True, separators=(",", ":"))
+    """12 hex digits of SHA-256 over the canonical JSON of a resolved config (key order does not matter).
+
+    The digest names sweep runs, so it must not depend on where the checkout or the install lives: each
+    path-valued key is hashed as what it points to (`location_free`), never as its absolute path.
+    """
+    canonical = json.dumps(location_free(resolved), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canonical.encode()).hexdigest()[:12]
+
+
+def location_free(resolved: dict[str, Any]) -> dict[str, Any]:
+    """A copy of a (possibly partial) resolved config whose paths are replaced by what identifies the file.
+
+    A file inside the bundled models folder becomes `bundled:<path inside models/>`; any other existing
+    file becomes `sha256:<content hash>` (a gripper: of every file in the folder holding its gripper.yaml,
+    since its MJCF and meshes sit there); a path to nothing stays as it is. Bundled gripper names stay.
+    """
+    moved = copy.deepcopy(resolved)
+    for dotted in PATH_KEYS:
+        section, key = dotted.split(".")
+        node = moved.get(section)
+        if not isinstance(node, dict) or not isinstance(node.get(key), str):
+            continue
+        if dotted == "gripper.model" and node[key] in BUNDLED_GRIPPERS:
+            continue
+        node[key] = _file_identity(Path(node[key]), whole_folder=dotted == "gripper.model")
+    return moved
+
+
+def _file_identity(path: Path, whole_folder: bool) -> str:
+    """`bundled:<relative>` for a bundled file, else `sha256:<hex>` of its content, else the path itself."""
+    try:
+        resolved = path.resolve()
+        return "bundled:" + resolved.relative_to(models_dir().resolve()).as_posix()
+    except (ValueError, FileNotFoundError, OSError):
+        pass
+    if whole_folder and path.is_file():
+        path = path.parent
+    if path.is_dir():
+        files = sorted(file for file in path.rglob("*") if file.is_file())
+        stamps = tuple((file.relative_to(path).as_posix(), *_stamp(file)) for file in files)
+        return "sha256:" + _tree_hash(str(path), stamps)
+    if path.is_file():
+        return "sha256:" + _content_hash(str(path), *_stamp(path))
+    return str(path)
+
+
+def _stamp(path: Path) -> tuple[int, int]:
+    """Size and modification time: a changed file is hashed again, an unchanged one is not."""
+    stat = path.stat()
+    return stat.st_size, stat.st_mtime_ns
+
+
+@functools.lru_cache(maxsize=256)
+def _content_hash(path: str, size: int, mtime_ns: int) -> str:
+    """SHA-256 of a file's bytes (cached per size and modification time: sweeps digest each run's config)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+@functools.lru_cache(maxsize=64)
+def _tree_hash(root: str, stamps: tuple[tuple[str, int, int], ...]) -> str:
+    """SHA-256 over the relative names and contents of a folder's files."""
+    digest = hashlib.sha256()
+    for name, size, mtime_ns in stamps:
+        digest.update(name.encode() + b"\0" + _content_hash(str(Path(root) / name), size, mtime_ns).encode())
+    return digest.hexdigest()
 
 
 def _plain(bound: Any) -> str:

@@ -1,0 +1,92 @@
+"""The config digest names sweep runs, so it identifies files by what they are, not by where they lie."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+from quatgrasp.experiment.config import config_digest, load_config
+from quatgrasp.experiment.log import read_evaluations
+from quatgrasp.resources import model_path
+from quatgrasp.sweep.spec import load_sweep
+from sweep_helpers import invoke
+
+
+def _clone(root: Path) -> Path:
+    """A checkout-like folder: a user mesh (a copy of a bundled goblet, with its parts) and a sweep on it."""
+    (root / "meshes").mkdir(parents=True)
+    for name in ("goblet_tall.stl", "goblet_tall.parts.npz"):
+        shutil.copy(model_path(f"objects/{name}"), root / "meshes" / name.replace("goblet_tall", "cup"))
+    configs = root / "configs"
+    configs.mkdir()
+    (configs / "base.yaml").write_text(yaml.safe_dump({
+        "name": "tiny",
+        "object": {"mesh": "../meshes/cup.stl"},
+        "rim_points": {"count": 2, "seed": 0},
+        "gripper": {"model": "sdh", "preset": "par", "approach": 0.0},
+        "optimizer": {"method": "random", "budget": 4, "seed": 0},
+        "robustness": {"trials": 0},
+    }), encoding="utf-8")
+    (configs / "tiny.yaml").write_text(yaml.safe_dump({
+        "name": "tiny", "base": "base.yaml", "matrix": {"optimizer.budget": [4, 80]}}), encoding="utf-8")
+    return configs / "tiny.yaml"
+
+
+def test_the_digest_names_a_bundled_file_and_hashes_a_user_file(tmp_path: Path):
+    bundled = {"object": {"mesh": str(model_path("objects/goblet_tall.stl"))}, "gripper": {"model": "sdh"}}
+    assert config_digest(bundled) == config_digest(json.loads(json.dumps(bundled)))
+    first, second = tmp_path / "a.stl", tmp_path / "b" / "c.stl"
+    second.parent.mkdir()
+    first.write_bytes(b"solid a\nendsolid a\n")
+    second.write_bytes(first.read_bytes())
+    assert config_digest({"object": {"mesh": str(first)}}) == config_digest({"object": {"mesh": str(second)}})
+    second.write_bytes(b"solid other\nendsolid other\n")
+    os.utime(second, ns=(1, 1))                                     # a changed file is hashed again
+    assert config_digest({"object": {"mesh": str(first)}}) != config_digest({"object": {"mesh": str(second)}})
+    assert config_digest(bundled) != config_digest({"object": {"mesh": str(first)}, "gripper": {"model": "sdh"}})
+
+
+def test_run_names_do_not_change_with_the_clones_path(tmp_path: Path):
+    here, there = _clone(tmp_path / "here"), _clone(tmp_path / "elsewhere" / "deeper")
+    assert [run.name for run in load_sweep(here).runs] == [run.name for run in load_sweep(there).runs]
+    assert load_config(here.parent / "base.yaml").digest() == load_config(there.parent / "base.yaml").digest()
+
+
+def test_a_sweep_killed_in_one_clone_resumes_in_another_without_redoing_finished_runs(tmp_path: Path):
+    here, there = _clone(tmp_path / "here"), _clone(tmp_path / "there")
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "quatgrasp", "sweep", str(here), "--out", str(out), "--jobs", "1"]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    first = load_sweep(here).runs[0].name
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline and process.poll() is None:
+            summary = out / "tiny" / first / "summary.json"
+            if summary.is_file() and json.loads(summary.read_text())["complete"]:
+                break
+            time.sleep(0.05)
+    finally:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait(30)
+    assert process.returncode == -signal.SIGKILL, "the sweep finished before it could be killed"
+    finished_log = out / "tiny" / first / "evaluations.mcap"
+    stamp = finished_log.stat().st_mtime_ns
+    shutil.rmtree(tmp_path / "here")                                # the first clone is gone
+
+    result = invoke("sweep", there, "--out", out, "--jobs", "1")
+    assert result.exit_code == 0, result.output
+    assert "1 already finished, 1 to run" in result.output
+    assert finished_log.stat().st_mtime_ns == stamp
+    assert sorted(path.name for path in (out / "tiny").iterdir() if path.is_dir()) == sorted(
+        run.name for run in load_sweep(there).runs)
+    for run in load_sweep(there).runs:
+        records, complete = read_evaluations(out / "tiny" / run.name / "evaluations.mcap")
+        assert complete and len(records) == 2 * run.config.optimizer.budget
