@@ -16,6 +16,7 @@ from quatgrasp.analysis.robustness import (perturbation_trials, perturbed_geoms,
                                            uniform_ball)
 from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import rotation_angle
+from quatgrasp.resources import model_path
 from quatgrasp.sim import GraspSimulator, load_gripper
 
 SQUARE = ((0.0, 0.0, 0.10), PALM_DOWN)  # a PAR pinch across a 40 mm box: succeeds with force closure
@@ -79,13 +80,39 @@ def test_friction_perturbation_reaches_the_contacts(sdh_box):
     """Zero pose noise: only friction changes, and the logged contact mu follows the factor."""
     nominal_mu = {round(c.mu, 9) for c in sdh_box.evaluate(*SQUARE).contacts}
     study = perturbation_trials(sdh_box, *SQUARE, trials=1, position_noise=0.0, angle_noise_deg=0.0, seed=2)
-    sdh_box.model.geom_friction[perturbed_geoms(sdh_box.model)] *= study.friction_factors[0]
+    sdh_box.model.geom_friction[perturbed_geoms(sdh_box)] *= study.friction_factors[0]
     try:
         scaled_mu = {round(c.mu, 9) for c in sdh_box.evaluate(*SQUARE).contacts}
     finally:
-        sdh_box.model.geom_friction[perturbed_geoms(sdh_box.model)] /= study.friction_factors[0]
+        sdh_box.model.geom_friction[perturbed_geoms(sdh_box)] /= study.friction_factors[0]
     assert {round(mu * study.friction_factors[0], 6) for mu in nominal_mu} == {round(mu, 6) for mu in scaled_mu}
-    assert len(perturbed_geoms(sdh_box.model)) > 1
+    assert len(perturbed_geoms(sdh_box)) > 1
+
+
+def test_a_gripper_with_collision_geoms_in_group_0_gets_its_friction_perturbed(tmp_path: Path):
+    """The contract leaves a user gripper's collision group open: the hand's geoms come from the scene."""
+    source = model_path("parallel_jaw")
+    for name in ("gripper.yaml", "parallel_jaw.xml"):
+        text = (source / name).read_text(encoding="utf-8")
+        (tmp_path / name).write_text(text.replace('group="3"', 'group="0"'), encoding="utf-8")
+    sim = GraspSimulator(box_object(), load_gripper(tmp_path / "gripper.yaml", "par"))
+    hand = sim.index.hand_collision_geoms
+    assert len(hand) >= 2 and set(sim.model.geom_group[hand]) == {0}
+    nominal = sim.model.geom_friction.copy()
+    seen = []
+    original = sim.evaluate
+
+    def evaluate(*args, **kwargs):
+        seen.append(sim.model.geom_friction.copy())
+        return original(*args, **kwargs)
+
+    sim.evaluate = evaluate
+    study = perturbation_trials(sim, *SQUARE, trials=2, seed=5)
+    for friction, factor in zip(seen, study.friction_factors):
+        assert np.allclose(friction[hand], nominal[hand] * factor) and abs(factor - 1.0) > 1e-6
+        others = np.setdiff1d(np.arange(sim.model.ngeom), hand)
+        assert np.array_equal(friction[others], nominal[others])
+    assert len(seen) == 2 and np.array_equal(perturbed_geoms(sim), hand)
 
 
 def test_no_trials_is_an_empty_study(sdh_box):

@@ -30,8 +30,6 @@ from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import quat_multiply
 from quatgrasp.sim.grasp import checked_pose
 
-# Scene group of the hand's collision geoms (quatgrasp.sim.scene; the object is group 1).
-HAND_COLLISION_GROUP = 3
 QUANTILES = (0.1, 0.5, 0.9)
 
 
@@ -137,9 +135,13 @@ def rotation_vector_quaternions(rotation_vectors: np.ndarray) -> np.ndarray:
     return np.concatenate([np.cos(angles / 2), half_sinc * rotation_vectors], axis=-1)
 
 
-def perturbed_geoms(model) -> np.ndarray:
-    """Indices of the geoms whose friction a trial scales: the hand's collision geoms."""
-    return np.flatnonzero(np.asarray(model.geom_group) == HAND_COLLISION_GROUP)
+def perturbed_geoms(sim) -> np.ndarray:
+    """Indices of the geoms whose friction a trial scales: the hand's collision geoms.
+
+    Taken from the simulator's scene index (the hand's geoms that collide), not from a geom group: the
+    gripper contract leaves the group of a user gripper's collision geoms open.
+    """
+    return np.asarray(sim.index.hand_collision_geoms, dtype=int)
 
 
 def perturbation_trials(sim, rim_point, q, trials: int = 50, position_noise: float = 0.005,
@@ -158,7 +160,7 @@ def perturbation_trials(sim, rim_point, q, trials: int = 50, position_noise: flo
     orientations = quat_multiply(rotation_vector_quaternions(rotations), quat)
 
     model = sim.model
-    geoms = perturbed_geoms(model)
+    geoms = perturbed_geoms(sim)
     nominal_friction = model.geom_friction.copy()
     statuses, epsilons, local = [], np.empty(trials), np.zeros(trials, dtype=bool)
     for trial in range(trials):
