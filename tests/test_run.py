@@ -178,6 +178,37 @@ def test_killed_run_is_incomplete_and_resumes_to_the_uninterrupted_result(goblet
             assert row[key] == reference_row[key]
 
 
+def _worker_processes(parent: int) -> list[int]:
+    """Process ids of the spawned worker processes of `parent` (Linux /proc)."""
+    children = Path(f"/proc/{parent}/task/{parent}/children").read_text().split()
+    return [int(pid) for pid in children
+            if b"spawn_main" in Path(f"/proc/{pid}/cmdline").read_bytes()]
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="finds worker processes through /proc")
+def test_a_worker_killed_during_a_run_costs_only_its_task(goblet_config: Path, tmp_path: Path) -> None:
+    budget = 40
+    reference = invoke("run", str(goblet_config), "--out", str(tmp_path / "reference"), "--jobs", "1",
+                       "--set", f"optimizer.budget={budget}")
+    expected = comparable(read_evaluations(Path(reference.stdout.splitlines()[-1]) / "evaluations.mcap")[0])
+
+    out = tmp_path / "run"
+    command = [sys.executable, "-m", "quatgrasp", "run", str(goblet_config), "--out", str(out), "--jobs", "2",
+               "--set", f"optimizer.budget={budget}"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env={**os.environ, "CI": "1"})
+    _wait_for_records(out, process, at_least=6)
+    workers = _worker_processes(process.pid)
+    assert len(workers) == 2
+    os.kill(workers[0], signal.SIGKILL)                                 # mid-search: both rim points running
+    stdout, stderr = process.communicate(timeout=300)
+    assert process.returncode == 0, stderr
+    run_dir = Path(stdout.splitlines()[-1])
+    records, complete = read_evaluations(run_dir / "evaluations.mcap")
+    assert complete and comparable(records) == expected                # each evaluation once, as without the kill
+    assert json.loads((run_dir / "summary.json").read_text())["complete"]
+
+
 def test_ctrl_c_closes_the_log_and_exits_130(goblet_config: Path, tmp_path: Path) -> None:
     out = tmp_path / "interrupted"
     process = _start_run(goblet_config, out, budget=200)

@@ -18,6 +18,7 @@ from quatgrasp.study.best_known import BestKnownTask, merge_best_known, read_bes
 from quatgrasp.study.figure import best_grasps_figure
 from quatgrasp.study.grid import covering_radius_bound, refine_locally, super_fibonacci_rotations
 from quatgrasp.study.tables import comparison_rows, load_searches, markdown_table, write_study
+from quatgrasp.workers import Worker
 from tests.sweep_helpers import invoke, write_base_config, write_sweep
 
 
@@ -132,7 +133,7 @@ def test_best_known_task_reports_the_best_of_its_own_evaluations(tmp_path: Path)
     config = targets_of([write_base_config(tmp_path)])[0]
     task = tasks_of([config], 5, 0)[0]
     assert isinstance(task, BestKnownTask)
-    entry = run_best_known_task(task)
+    entry = run_best_known_task(task, Worker(lambda seq, body: None))
     assert entry["evaluations"] == 5 and entry["best_objective"] == entry["grid_best_objective"]
 
 

@@ -22,8 +22,7 @@ from quatgrasp.experiment.log import read_evaluations, read_robustness
 from quatgrasp.sweep.plots import group_axes, success_curve
 from quatgrasp.sweep.results import RunEntry, verdict, write_junit
 from quatgrasp.sweep.spec import format_override, load_sweep
-from quatgrasp.sweep.executors import LocalExecutor
-from sweep_helpers import comparable_rows, die_once_then_double, invoke, write_base_config, write_sweep
+from sweep_helpers import comparable_rows, invoke, write_base_config, write_sweep
 
 SCALARS = st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=False, allow_infinity=False), st.booleans(),
                     st.none(), st.text(alphabet=st.characters(blacklist_categories=("Cs", "Cc")), max_size=12))
@@ -189,16 +188,9 @@ def test_success_curve_and_groups_have_known_answers():
         "optimizer.method", "optimizer.budget"]
 
 
-def test_local_executor_reruns_the_tasks_of_a_dead_worker(tmp_path: Path):
-    tasks = [(str(tmp_path / "marker"), value) for value in range(6)]
-    with LocalExecutor(2) as executor:
-        results = dict(executor.map_unordered(die_once_then_double, tasks))
-    assert results == {index: 2 * index for index in range(6)}
-
-
 def test_worker_finds_bundled_meshes_under_its_own_install(tmp_path: Path):
     from quatgrasp.resources import models_dir
-    from quatgrasp.sweep.engine import localize_paths
+    from quatgrasp.experiment.execute import localize_paths
 
     user_mesh = tmp_path / "cup.stl"
     user_mesh.write_text("solid cup\nendsolid cup\n")

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-import math
+import os
 import signal
 import socket
 import subprocess
@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 
 from quatgrasp.experiment.log import read_evaluations
-from quatgrasp.sweep.executors import DaskExecutor
-from sweep_helpers import comparable_rows, invoke, write_base_config, write_sweep
+from quatgrasp.workers import DaskExecutor
+from sweep_helpers import comparable_rows, factorial_counting_up, invoke, write_base_config, write_sweep
 
 pytest.importorskip("distributed")
 
@@ -54,7 +54,10 @@ def dask_cluster(tmp_path: Path) -> Iterator[Cluster]:
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     dask = [sys.executable, "-m", "dask"]
-    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    # the units of these tests live in tests/sweep_helpers.py: the scheduler and workers import it too
+    tests = str(Path(__file__).resolve().parent)
+    environment = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [tests, os.environ.get("PYTHONPATH")]))}
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": environment}
     processes = [subprocess.Popen([*dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
                                    "--no-dashboard"], **quiet)]
     try:
@@ -78,11 +81,14 @@ def dask_cluster(tmp_path: Path) -> Iterator[Cluster]:
             _stop(process)
 
 
-def test_dask_executor_runs_picklable_functions_on_both_workers(dask_cluster: Cluster):
+def test_dask_executor_runs_units_on_both_workers_and_streams_their_messages(dask_cluster: Cluster):
+    messages: dict[int, list[int]] = {}
     with DaskExecutor(dask_cluster.address) as executor:
         assert executor.workers == 2
-        results = dict(executor.map_unordered(math.factorial, [3, 4, 5, 6, 7]))
+        results = dict(executor.map_unordered(factorial_counting_up, [3, 4, 5, 6, 7],
+                                              lambda index, body: messages.setdefault(index, []).append(body)))
     assert results == {0: 6, 1: 24, 2: 120, 3: 720, 4: 5040}
+    assert messages == {index: list(range(1, n + 1)) for index, n in enumerate([3, 4, 5, 6, 7])}
 
 
 def test_dask_sweep_gives_the_same_results_as_local_processes(tmp_path: Path, dask_cluster: Cluster):

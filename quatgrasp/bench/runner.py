@@ -9,7 +9,6 @@ time and as this process's CPU time (the fairer figure on a machine shared with 
 from __future__ import annotations
 
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -19,6 +18,7 @@ from quatgrasp.bench.functions import SMOOTH_FUNCTIONS, make_function
 from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import rotation_angle
 from quatgrasp.optim import maximize
+from quatgrasp.workers import Worker, make_executor
 
 # label -> (method, options). Labels spell out every option the questions are about.
 VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
@@ -95,19 +95,22 @@ def run_one(function_name: str, variant: str, seed: int, budgets: tuple[int, ...
                      float(rotation_angle(result.best_quaternion, function.maximizer)), len(result.history))
 
 
-def _run_task(task: tuple[str, str, int, tuple[int, ...]]) -> RunResult:
+def _run_task(task: tuple[str, str, int, tuple[int, ...]], worker: Worker) -> RunResult:
+    """One benchmark run as a unit of work (`quatgrasp.workers`)."""
     return run_one(*task)
 
 
 def run_benchmark(
     functions: list[str], variants: list[str], seeds: list[int], budgets: list[int], jobs: int = 1
 ) -> list[RunResult]:
-    """Every (function, variant, seed) at the largest budget; `jobs` > 1 spreads runs over processes."""
+    """Every (function, variant, seed) at the largest budget, in that order; `jobs` > 1 spreads runs over
+    local processes."""
     tasks = [(f, v, s, tuple(sorted(budgets))) for f in functions for v in variants for s in seeds]
-    if jobs <= 1:
-        return [_run_task(task) for task in tasks]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        return list(pool.map(_run_task, tasks, chunksize=1))
+    results: list[RunResult | None] = [None] * len(tasks)
+    with make_executor(max(1, jobs)) as executor:
+        for index, result in executor.map_unordered(_run_task, tasks):
+            results[index] = result
+    return results
 
 
 def summarise(runs: list[RunResult]) -> list[dict[str, Any]]:

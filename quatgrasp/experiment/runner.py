@@ -1,8 +1,10 @@
 """Run an experiment: a fresh run folder, rim points searched in parallel processes, one writer of the log.
 
 Everything that can fail on bad input (config, mesh, decomposition, gripper, rim points) is checked before
-the run folder is created, so a bad run leaves nothing behind. Workers send their evaluation records back
-through a queue; the parent alone writes `evaluations.mcap`, flushing after each one. `resume_run` salvages
+the run folder is created, so a bad run leaves nothing behind. The rim points run as a sweep's do
+(`quatgrasp.experiment.execute` on a `quatgrasp.workers` executor): workers stream their evaluation
+records back and the parent alone writes `evaluations.mcap`, flushing after each one; a rim point whose
+worker dies is searched again. `resume_run` salvages
 an interrupted log, replays it and writes salvaged plus new records to a new file, renamed into place.
 Each rim point's robustness study (its best grasp under perturbation) runs in the same worker after the
 search; the parent logs it on /quatgrasp/robustness, and a resume reuses the logged one.
@@ -10,18 +12,10 @@ search; the parent logs it on /quatgrasp/robustness, and a resume reuses the log
 
 from __future__ import annotations
 
-import json
-import multiprocessing
 import os
-import queue
 import secrets
-import signal
-import sys
-import threading
 import time
-from collections import Counter
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -32,16 +26,15 @@ import yaml
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import Config, load_config
 from quatgrasp.experiment.log import read_evaluations, read_robustness
+from quatgrasp.experiment.execute import execute, simulator_for
 from quatgrasp.experiment.run_state import LOG_FILE, RESUME_SUFFIX, RunSession, check_results_version
-from quatgrasp.experiment.tasks import RimOutcome, RimTask, build_object, build_simulator, rim_points_of, run_rim_task
+from quatgrasp.experiment.tasks import build_object, rim_points_of
+from quatgrasp.workers import default_jobs, make_executor
+
 
 CONFIG_FILE = "config.yaml"
-# How long the parent waits on the record queue before checking on its workers (seconds).
-POLL_INTERVAL_S = 0.05
-# prctl option: the signal a Linux process receives when its parent dies (<linux/prctl.h>).
-PR_SET_PDEATHSIG = 1
 
-__all__ = ["CONFIG_FILE", "LOG_FILE", "Prepared", "RunInterrupted", "RunProgress", "build_simulator", "new_run_dir",
+__all__ = ["CONFIG_FILE", "LOG_FILE", "Prepared", "RunInterrupted", "RunProgress", "new_run_dir",
            "prepare", "resume_run", "run_experiment"]
 
 
@@ -76,10 +69,13 @@ class Prepared:
 
 
 def prepare(config: Config) -> Prepared:
-    """Load the object (with its decomposition), the gripper and the rim points; InputError if any fails."""
+    """Load the object (with its decomposition), the gripper and the rim points; InputError if any fails.
+
+    The simulator built to check them stays in this thread's cache, where a run in this process finds it.
+    """
     resolved = config.resolved()
     grasp_object = build_object(resolved)
-    build_simulator(resolved, grasp_object)
+    simulator_for(resolved, grasp_object)  # kept: a run in this process uses it
     return Prepared(resolved, grasp_object, rim_points_of(resolved, grasp_object))
 
 
@@ -99,117 +95,15 @@ def new_run_dir(out_dir: Path, name: str) -> Path:
             continue
 
 
-def default_jobs() -> int:
-    """One worker per core available to this process."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1
-
-
-_worker_queue: Any = None
-# The worker's simulator and the config it was built for: a pool worker runs several rim points of one run,
-# and rebuilding (mesh, convex parts, scene, free-close recording: ~0.25 s) for each would be wasted.
-_worker_simulator: tuple[str, Any] | None = None
-
-
-def _start_worker(records: Any) -> None:
-    """Pool initializer: keep the record queue; leave Ctrl-C to the parent; die with the parent (Linux).
-
-    Without the parent-death signal a worker outlives a `kill -9` of the parent and simulates on for
-    nobody; the parent alone writes the log, so nothing is lost by stopping it.
-    """
-    global _worker_queue
-    _worker_queue = records
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-
-
-@contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """Ignore Ctrl-C while worker processes are spawned, so they inherit the ignore from birth."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-def _simulator_for(config: dict[str, Any]) -> Any:
-    """This worker's simulator for `config`, built on its first rim task and reused by the next ones.
-
-    Reuse changes no result: every episode starts from `mj_resetData` and the robustness study restores
-    the frictions it perturbs (the records of the bundled example are identical either way).
-    """
-    global _worker_simulator
-    key = json.dumps(config, sort_keys=True, default=str)
-    if _worker_simulator is None or _worker_simulator[0] != key:
-        _worker_simulator = (key, build_simulator(config))
-    return _worker_simulator[1]
-
-
-def _run_in_worker(task: RimTask) -> RimOutcome:
-    """Run one rim task in a worker process, sending each new record to the parent as it is made."""
-    return run_rim_task(task, emit=_worker_queue.put, simulator=_simulator_for(task.config))
-
-
-def _execute(tasks: Sequence[RimTask], session: RunSession, jobs: int, progress: RunProgress | None,
-             grasp_object: Any = None) -> None:
-    """Run the tasks (in-process for one job, else a process pool); every new record goes to the session's log.
-
-    `grasp_object`, the object already loaded for the run, spares the in-process path loading it again.
-    """
-
-    def accept(record: dict[str, Any]) -> None:
-        session.log_record(record)
-        if progress is not None:
-            progress.update(record)
-
-    if jobs <= 1 or len(tasks) <= 1:
-        # the tasks of a run share one config
-        simulator = build_simulator(tasks[0].config, grasp_object) if tasks else None
-        for task in tasks:
-            session.finish_rim(run_rim_task(task, emit=accept, simulator=simulator))
-        return
-
-    context = multiprocessing.get_context("spawn")
-    records = context.Queue()
-    with _sigint_ignored():
-        pool = context.Pool(min(jobs, len(tasks)), initializer=_start_worker, initargs=(records,))
-    with pool:
-        running = {task.rim_index: (task, pool.apply_async(_run_in_worker, (task,))) for task in tasks}
-        received: Counter[int] = Counter()
-
-        def all_received() -> bool:
-            return all(received[index] >= len(outcome.records) - len(running[index][0].replay)
-                       for index, outcome in session.outcomes.items())
-
-        while len(session.outcomes) < len(running) or not all_received():
-            try:
-                record = records.get(timeout=POLL_INTERVAL_S)
-            except queue.Empty:
-                pass
-            else:
-                accept(record)
-                received[record["rim_index"]] += 1
-            for index, (task, result) in running.items():
-                if index not in session.outcomes and result.ready():
-                    session.finish_rim(result.get())
-
-
 def _run(run_dir: Path, prepared: Prepared, salvaged: Sequence[dict[str, Any]], jobs: int | None,
          progress: RunProgress | None, salvaged_robustness: Sequence[dict[str, Any]] = (),
-         resuming: bool = False) -> None:
+         resuming: bool = False, scheduler: str | None = None) -> None:
     """Search every rim point, writing salvaged then new records to the log and then summary.json.
 
     The bookkeeping (what is replayed, which salvaged studies are kept, the `.resuming` copy when
-    `resuming`, completeness, wall times) is `RunSession`'s, shared with the sweep engine.
+    `resuming`, completeness, wall times) is `RunSession`'s, and the execution `execute`'s: both are the
+    sweep's too. One unit of work (or `jobs` 1) runs in this process, else on local worker processes
+    (default one per core) or on the Dask cluster at `scheduler`.
     """
     started = time.perf_counter()
     session = RunSession(run_dir, prepared.resolved, prepared.rim_points, salvaged, salvaged_robustness, resuming)
@@ -217,9 +111,13 @@ def _run(run_dir: Path, prepared: Prepared, salvaged: Sequence[dict[str, Any]], 
     if progress is not None:
         progress.start({task.rim_index: session.budget for task in tasks},
                        {task.rim_index: len(task.replay) for task in tasks})
+    on_record = None if progress is None else (lambda _session, record: progress.update(record))
     try:
         session.open()
-        _execute(tasks, session, jobs or default_jobs(), progress, prepared.grasp_object)
+        if scheduler is None:
+            jobs = max(1, min(jobs or default_jobs(), len(tasks)))
+        with make_executor(jobs, scheduler) as executor:
+            execute([session], executor, on_record=on_record)
     finally:
         if progress is not None:
             progress.close()
@@ -227,7 +125,7 @@ def _run(run_dir: Path, prepared: Prepared, salvaged: Sequence[dict[str, Any]], 
 
 
 def run_experiment(config: Config, out_dir: Path, jobs: int | None = None,
-                   progress: RunProgress | None = None) -> Path:
+                   progress: RunProgress | None = None, scheduler: str | None = None) -> Path:
     """Run `config` in a new folder inside `out_dir` and return that folder (also after Ctrl-C, via raise)."""
     prepared = prepare(config)
     run_dir = new_run_dir(out_dir, config.name)
@@ -235,13 +133,14 @@ def run_experiment(config: Config, out_dir: Path, jobs: int | None = None,
     partial_config.write_text(yaml.safe_dump(prepared.resolved, sort_keys=False), encoding="utf-8")
     os.replace(partial_config, run_dir / CONFIG_FILE)  # a resumable folder never holds half a config
     try:
-        _run(run_dir, prepared, (), jobs, progress)
+        _run(run_dir, prepared, (), jobs, progress, scheduler=scheduler)
     except KeyboardInterrupt:
         raise RunInterrupted(run_dir) from None
     return run_dir
 
 
-def resume_run(run_dir: Path, jobs: int | None = None, progress: RunProgress | None = None) -> Path:
+def resume_run(run_dir: Path, jobs: int | None = None, progress: RunProgress | None = None,
+               scheduler: str | None = None) -> Path:
     """Finish an interrupted run in place: replay the salvaged log, continue, rename the new log into place.
 
     A run made with another results version is refused before anything is written: its evaluations
@@ -259,7 +158,7 @@ def resume_run(run_dir: Path, jobs: int | None = None, progress: RunProgress | N
     studies = [record for path in (log_path, partial) for record in read_robustness(path)]
     prepared = prepare(config)
     try:
-        _run(run_dir, prepared, salvaged, jobs, progress, studies, resuming=True)
+        _run(run_dir, prepared, salvaged, jobs, progress, studies, resuming=True, scheduler=scheduler)
     except KeyboardInterrupt:
         raise RunInterrupted(run_dir) from None
     return run_dir

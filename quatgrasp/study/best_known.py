@@ -21,9 +21,11 @@ import yaml
 from quatgrasp import RESULTS_VERSION
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import config_digest, load_config
+from quatgrasp.experiment.execute import simulator_key
 from quatgrasp.experiment.summary import git_hash, results_version_of
 from quatgrasp.experiment.tasks import build_object, build_simulator, rim_points_of
 from quatgrasp.study.grid import covering_radius_bound, refine_locally, super_fibonacci_rotations
+from quatgrasp.workers import Worker, make_executor
 
 BEST_KNOWN_KIND = "quatgrasp.best_known"
 #: The config sections the simulator and the rim points depend on: configs equal in these share a target.
@@ -85,10 +87,13 @@ def tasks_of(targets: Sequence[dict[str, Any]], grid: int, refine: int, starts: 
     return tasks
 
 
-def run_best_known_task(task: BestKnownTask) -> dict[str, Any]:
-    """Evaluate the grid at one rim point, refine around its best `starts` points, return the best found."""
+def run_best_known_task(task: BestKnownTask, worker: Worker) -> dict[str, Any]:
+    """Evaluate the grid at one rim point, refine around its best `starts` points, return the best found.
+
+    The simulator is the worker's for this object, gripper and sim settings, reused across rim points.
+    """
     started = time.perf_counter()
-    simulator = build_simulator(task.config)
+    simulator = worker.cached(simulator_key(task.config), lambda: build_simulator(task.config))
     point = np.asarray(task.rim_point)
     grid = super_fibonacci_rotations(task.grid)
     results = [simulator.evaluate(point, q) for q in grid]
@@ -121,13 +126,10 @@ def run_best_known_task(task: BestKnownTask) -> dict[str, Any]:
 def best_known(paths: Sequence[Path], out: Path, grid: int = 5000, refine: int = 300, starts: int = 3,
                jobs: int | None = None, echo=print) -> dict[str, Any]:
     """Run every rim point of the given configs in parallel processes and write the results file (JSON)."""
-    from quatgrasp.sweep.engine import ignore_interrupts
-    from quatgrasp.sweep.executors import LocalExecutor
-
     tasks = tasks_of(targets_of(paths), grid, refine, starts)
     started = time.perf_counter()
     points: list[dict[str, Any] | None] = [None] * len(tasks)
-    with LocalExecutor(jobs, initializer=ignore_interrupts) as executor:
+    with make_executor(jobs) as executor:
         echo(f"best-known: {len(tasks)} rim points x ({grid} grid + {refine} refinement) evaluations "
              f"on {executor.workers} worker(s)")
         for done, (index, result) in enumerate(executor.map_unordered(run_best_known_task, tasks), start=1):

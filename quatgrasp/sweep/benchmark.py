@@ -20,9 +20,9 @@ from pathlib import Path
 import yaml
 
 from quatgrasp.resources import configs_dir
-from quatgrasp.sweep.engine import ignore_interrupts, run_sweep
-from quatgrasp.sweep.executors import LocalExecutor
+from quatgrasp.sweep.engine import run_sweep
 from quatgrasp.sweep.spec import load_sweep
+from quatgrasp.workers import LocalExecutor, Worker
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,7 @@ def measure(runs: int, budget: int, workers: int, base: Path) -> Measurement:
             "name": "speedup", "base": str(base), "matrix": {"optimizer.seed": list(range(runs))},
             "set": {"optimizer.budget": budget}}), encoding="utf-8")
         spec = load_sweep(sweep_file)
-        with LocalExecutor(workers, initializer=ignore_interrupts) as executor:
+        with LocalExecutor(workers) as executor:
             run_sweep(spec, Path(folder) / "out", executor)
         wall = time.perf_counter() - started
     children_after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -53,7 +53,7 @@ def measure(runs: int, budget: int, workers: int, base: Path) -> Measurement:
     return Measurement(wall, time.process_time() - parent_before, workers_cpu)
 
 
-def spin(iterations: int) -> int:
+def spin(iterations: int, worker: Worker | None = None) -> int:
     """Pure CPU work in one process (no memory traffic, no I/O): the calibration task."""
     total = 0
     for step in range(iterations):

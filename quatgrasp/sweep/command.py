@@ -14,12 +14,11 @@ from typing import Annotated, Optional
 import typer
 
 from quatgrasp.resources import configs_dir
-from quatgrasp.sweep.engine import (entries_of, ignore_interrupts, run_state, run_sweep, sweep_lock,
-                                    write_sweep_file)
-from quatgrasp.sweep.executors import make_executor
+from quatgrasp.sweep.engine import entries_of, run_state, run_sweep, sweep_lock, write_sweep_file
 from quatgrasp.sweep.results import (JUNIT_FILE, check_thresholds, collect_rows, verdict, write_junit,
                                      write_summary_files)
 from quatgrasp.sweep.spec import load_sweep
+from quatgrasp.workers import make_executor
 
 
 def bundled_sweep(sweep_file: Path) -> Path:
@@ -65,7 +64,7 @@ def sweep_command(
         for plan in spec.runs:
             print(f"{plan.name}\t{run_state(sweep_dir / plan.name, plan)}")
         return
-    with make_executor(jobs, scheduler, initializer=ignore_interrupts) as executor, sweep_lock(sweep_dir):
+    with make_executor(jobs, scheduler) as executor, sweep_lock(sweep_dir):
         write_sweep_file(spec, sweep_dir, overrides)
         try:
             progress = run_sweep(spec, sweep_dir, executor, echo=_echo)

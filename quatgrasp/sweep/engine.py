@@ -10,94 +10,31 @@ the sweep refuses it before writing anything.
 
 from __future__ import annotations
 
-import copy
-import dataclasses
 import fcntl
-import signal
-import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import yaml
 
 from quatgrasp import RESULTS_VERSION
 from quatgrasp.errors import InputError
-from quatgrasp.experiment.config import PATH_KEYS, config_digest
+from quatgrasp.experiment.config import config_digest
+from quatgrasp.experiment.execute import execute
 from quatgrasp.experiment.log import read_evaluations, read_robustness
 from quatgrasp.experiment.run_state import LOG_FILE, RunSession, check_results_version, run_results_version
 from quatgrasp.experiment.runner import CONFIG_FILE, prepare
 from quatgrasp.experiment.summary import read_summary
-from quatgrasp.experiment.tasks import RimOutcome, RimTask, build_simulator, robustness_settings, run_rim_task
-from quatgrasp.resources import models_dir
-from quatgrasp.sweep.executors import Executor
 from quatgrasp.sweep.results import RunEntry, write_atomic
 from quatgrasp.sweep.spec import RunPlan, SweepSpec
+from quatgrasp.workers import Executor
 
 SWEEP_FILE = "sweep.yaml"
-#: The config sections a simulator depends on: runs sharing them share one simulator per worker.
-_SIMULATOR_SECTIONS = ("object", "gripper", "sim")
 #: The config sections the rim points depend on (with the simulator's, for the up-front checks).
 _PREPARE_SECTIONS = ("object", "rim_points", "gripper", "sim")
-#: Simulators kept per worker thread (each holds a compiled MuJoCo model of one object and gripper).
-_SIMULATOR_CACHE_SIZE = 4
-
-_worker_state = threading.local()
-
-
-@dataclass(frozen=True)
-class SweepTask:
-    """A rim task and where the submitting machine keeps the bundled models (a worker's may be elsewhere)."""
-
-    rim_task: RimTask
-    bundled_models: str
-
-
-def localize_paths(config: dict[str, Any], bundled_models: str) -> dict[str, Any]:
-    """The config with paths into the submitter's bundled models folder moved into this machine's.
-
-    A cluster worker has quatgrasp installed in its own place, so a bundled mesh's absolute path from the
-    submitting machine may not exist there. Other paths (a user's meshes) must be the same on every worker,
-    e.g. on a shared file system.
-    """
-    local = models_dir()
-    moved = copy.deepcopy(config)
-    for dotted in PATH_KEYS:
-        section, key = dotted.split(".")
-        value = moved.get(section, {}).get(key)
-        if not isinstance(value, str) or Path(value).exists():
-            continue
-        try:
-            relative = Path(value).relative_to(bundled_models)
-        except ValueError:
-            continue
-        if (local / relative).exists():
-            moved[section][key] = str(local / relative)
-    return moved
-
-
-def run_sweep_task(task: SweepTask) -> RimOutcome:
-    """Search one rim point of one run in a worker, reusing this thread's simulator for the same object."""
-    config = localize_paths(task.rim_task.config, task.bundled_models)
-    key = config_digest({section: config[section] for section in _SIMULATOR_SECTIONS})
-    cache: dict[str, Any] = getattr(_worker_state, "simulators", None) or {}
-    _worker_state.simulators = cache
-    simulator = cache.pop(key, None)
-    if simulator is None:
-        simulator = build_simulator(config)
-    cache[key] = simulator
-    while len(cache) > _SIMULATOR_CACHE_SIZE:
-        cache.pop(next(iter(cache)))
-    return run_rim_task(dataclasses.replace(task.rim_task, config=config), simulator=simulator)
-
-
-def ignore_interrupts() -> None:
-    """Worker initializer: Ctrl-C goes to the parent, which closes every open log before it exits."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def is_finished(folder: Path) -> bool:
@@ -237,33 +174,19 @@ def run_sweep(spec: SweepSpec, sweep_dir: Path, executor: Executor,
         run.session.folder.mkdir(parents=True, exist_ok=True)
         write_atomic(run.session.folder / CONFIG_FILE, yaml.safe_dump(run.session.resolved, sort_keys=False))
 
-    tasks: list[SweepTask] = []
-    owners: list[SweepRun] = []
-    bundled_models = str(models_dir())
-    for run in runs:
-        for rim_task in run.session.tasks():
-            studied = rim_task.robustness is not None or robustness_settings(rim_task.config) is None
-            if len(rim_task.replay) == run.session.budget and studied:  # fully salvaged: nothing to do
-                run.session.finish_rim(RimOutcome(rim_task.rim_index, rim_task.rim_point, list(rim_task.replay),
-                                                  0.0, rim_task.robustness))
-                continue
-            tasks.append(SweepTask(rim_task, bundled_models))
-            owners.append(run)
-    echo(f"sweep {spec.name}: {len(spec.runs)} runs, {len(skipped)} already finished, {len(runs)} to run "
-         f"({len(tasks)} rim-point tasks on {executor.workers} worker(s))")
-
+    by_session = {id(run.session): run for run in runs}
+    total = len(spec.runs) - len(skipped)
     finished: list[str] = []
     incomplete: list[str] = []
     started = time.perf_counter()
+
+    def announce(units: int) -> None:
+        echo(f"sweep {spec.name}: {len(spec.runs)} runs, {len(skipped)} already finished, {len(runs)} to run "
+             f"({units} rim-point tasks on {executor.workers} worker(s))")
+
     try:
-        for run in runs:
-            if run.session.done:
-                _finish(run, finished, incomplete, len(spec.runs) - len(skipped), started, echo)
-        for task_index, outcome in executor.map_unordered(run_sweep_task, tasks):
-            run = owners[task_index]
-            run.session.accept(outcome)
-            if run.session.done:
-                _finish(run, finished, incomplete, len(spec.runs) - len(skipped), started, echo)
+        execute([run.session for run in runs], executor, on_start=announce,
+                on_done=lambda session: _finish(by_session[id(session)], finished, incomplete, total, started, echo))
     finally:
         for run in runs:
             if not run.session.done or run.session.is_open:

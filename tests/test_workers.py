@@ -1,0 +1,82 @@
+"""`quatgrasp.workers`: units of work in this process or local worker processes, messages, caches, dead workers."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from quatgrasp.errors import InputError
+from quatgrasp.workers import CACHE_SIZE, InlineExecutor, LocalExecutor, Worker, cached, make_executor
+from sweep_helpers import die_once_then_double, factorial_counting_up
+
+
+def fail_on_three(n: int, worker: Worker) -> int:
+    """A unit that raises bad input for 3."""
+    if n == 3:
+        raise InputError("three is bad input")
+    return n
+
+
+def pid_and_builds(key: str, worker: Worker) -> tuple[int, int]:
+    """This worker's process id and how many times its cached object for `key` was built so far."""
+    counter = worker.cached(key, lambda: [0])
+    counter[0] += 1
+    return os.getpid(), counter[0]
+
+
+@pytest.mark.parametrize("executor", [InlineExecutor, lambda: LocalExecutor(2)], ids=["inline", "local"])
+def test_messages_stream_before_their_result_and_in_order(executor):
+    seen: list[tuple[int, int]] = []
+    finished: dict[int, list] = {}
+    with executor() as running:
+        for index, result in running.map_unordered(factorial_counting_up, [4, 2, 5],
+                                                   lambda index, body: seen.append((index, body))):
+            finished[index] = [body for where, body in seen if where == index]
+            assert result == [24, 2, 120][index]
+    assert finished == {0: [1, 2, 3, 4], 1: [1, 2], 2: [1, 2, 3, 4, 5]}
+
+
+def test_a_dead_worker_costs_only_its_unit_and_messages_arrive_once(tmp_path: Path):
+    tasks = [(str(tmp_path / "marker"), value) for value in range(1, 7)]
+    messages: list[tuple[int, int]] = []
+    with LocalExecutor(2) as executor:
+        results = dict(executor.map_unordered(die_once_then_double, tasks,
+                                              lambda index, body: messages.append((index, body))))
+    assert results == {index: 2 * (index + 1) for index in range(6)}
+    assert sorted(messages) == sorted([(index, index + 1) for index in range(6)]
+                                      + [(index, -(index + 1)) for index in range(6)])
+
+
+@pytest.mark.parametrize("executor", [InlineExecutor, lambda: LocalExecutor(2)], ids=["inline", "local"])
+def test_a_unit_that_raises_fails_the_caller_with_its_error(executor):
+    with pytest.raises(InputError, match="three is bad input"), executor() as running:
+        list(running.map_unordered(fail_on_three, [1, 2, 3, 4]))
+
+
+def test_a_worker_builds_a_cached_object_once_and_reuses_it_across_units():
+    with LocalExecutor(1) as executor:
+        results = [result for _, result in sorted(executor.map_unordered(pid_and_builds, ["a", "a", "b", "a"]))]
+    assert len({pid for pid, _ in results}) == 1
+    assert [count for _, count in results] == [1, 2, 1, 3]
+
+
+def test_the_cache_keeps_the_most_recently_used_objects():
+    builds: list[str] = []
+    keys = [f"test-cache-{index}" for index in range(CACHE_SIZE + 1)]
+    for key in keys:
+        cached(key, lambda key=key: builds.append(key))
+    cached(keys[-1], lambda: builds.append("again"))           # still held
+    cached(keys[0], lambda: builds.append("rebuilt"))          # evicted, built again
+    assert builds == keys + ["rebuilt"]
+
+
+def test_make_executor_chooses_by_jobs_and_checks_them():
+    assert isinstance(make_executor(1), InlineExecutor)
+    with make_executor(2) as executor:
+        assert isinstance(executor, LocalExecutor) and executor.workers == 2
+    with pytest.raises(InputError, match="--jobs"):
+        make_executor(0)
+    with pytest.raises(InputError, match="--jobs"):
+        make_executor(2, "tcp://127.0.0.1:1")
