@@ -11,7 +11,8 @@ from mcap.reader import make_reader
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.log import (CONFIG_METADATA, EVALUATION_TOPIC, POSE_TOPIC, EvaluationLog,
                                       read_evaluations)
-from quatgrasp.experiment.summary import summarize, write_summary
+from quatgrasp.experiment.folders import RunFolder
+from quatgrasp.experiment.summary import summarize
 
 
 def record(rim_index: int, iteration: int, objective: float, status: str = "success") -> dict:
@@ -111,5 +112,5 @@ def test_summary_picks_the_earliest_best_and_first_success(tmp_path: Path) -> No
     assert third["evaluations"] == 0 and third["best_quaternion"] is None
     assert summary["complete"] is False and summary["seed"] == 3 and summary["wall_time_s"] == 3.0
     assert summarize(resolved, records, [[0, 0, 0.1]] * 3, True, [1.0, 2.0, 0.0], elapsed_s=1.5)["wall_time_s"] == 1.5
-    written = write_summary(tmp_path, summary)
+    written = RunFolder(tmp_path).write_summary(summary)
     assert json.loads(written.read_text()) == summary

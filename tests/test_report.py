@@ -23,7 +23,8 @@ from typer.testing import CliRunner
 
 from quatgrasp.cli import app
 from quatgrasp.experiment.log import EvaluationLog
-from quatgrasp.experiment.summary import summarize, write_summary
+from quatgrasp.experiment.folders import RunFolder
+from quatgrasp.experiment.summary import summarize
 from quatgrasp.report import load_run, write_run_report
 from quatgrasp.report.data import recompute_summary
 from quatgrasp.report.render import (
@@ -82,7 +83,7 @@ def write_run(run_dir: Path, records: list[dict], complete: bool, with_summary: 
         if complete:
             log.mark_complete()
     if with_summary:
-        write_summary(run_dir, summarize(config, records, RIM_POINTS, complete, [0.05, 0.05]))
+        RunFolder(run_dir).write_summary(summarize(config, records, RIM_POINTS, complete, [0.05, 0.05]))
     return run_dir
 
 

@@ -10,7 +10,8 @@ import pytest
 from quatgrasp import RESULTS_VERSION
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.log import EvaluationLog, read_evaluations, read_robustness
-from quatgrasp.experiment.run_state import (LOG_FILE, RESUME_SUFFIX, RunSession, check_results_version, replay_of,
+from quatgrasp.experiment.folders import LOG_FILE, RESUME_SUFFIX
+from quatgrasp.experiment.run_state import (RunSession, check_results_version, replay_of,
                                             run_results_version)
 from quatgrasp.experiment.tasks import RimOutcome
 
@@ -130,7 +131,7 @@ def test_a_run_folder_without_results_version_is_version_1(tmp_path: Path):
         writer.add_metadata(CONFIG_METADATA, {"config": json.dumps(CONFIG)})
         writer.finish()
     assert read_results_version(tmp_path / LOG_FILE) == 1
-    (tmp_path / "summary.json").write_text(json.dumps({"name": "session", "complete": True}))
+    (tmp_path / "summary.json").write_text(json.dumps({"name": "session", "complete": True, "rim_points": []}))
     assert run_results_version(tmp_path) == 1
     check_results_version(tmp_path, "never raised")
 

@@ -19,8 +19,9 @@ from hypothesis import strategies as st
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import apply_overrides
 from quatgrasp.experiment.log import read_evaluations, read_robustness
-from quatgrasp.sweep.plots import group_axes, success_curve
-from quatgrasp.sweep.results import RunEntry, verdict, write_junit
+from quatgrasp.report.sweep_plots import group_axes, success_curve
+from quatgrasp.experiment.folders import RunEntry
+from quatgrasp.sweep.results import verdict, write_junit
 from quatgrasp.sweep.spec import format_override, load_sweep
 from sweep_helpers import comparable_rows, invoke, write_base_config, write_sweep
 
@@ -140,11 +141,11 @@ def test_unreachable_scheduler_and_bad_options_exit_2(tmp_path: Path):
 
 
 def test_a_second_sweep_into_a_busy_folder_exits_2(tmp_path: Path):
-    from quatgrasp.sweep.engine import sweep_lock
+    from quatgrasp.experiment.folders import SweepFolder
 
     write_base_config(tmp_path)
     sweep = write_sweep(tmp_path, {"optimizer.seed": [0]})
-    with sweep_lock(tmp_path / "out" / "tiny"):
+    with SweepFolder(tmp_path / "out" / "tiny").lock():
         result = invoke("sweep", sweep, "--out", tmp_path / "out")
     assert result.exit_code == 2 and "another quatgrasp sweep is running" in result.output
 

@@ -19,13 +19,11 @@ import numpy as np
 from quatgrasp import RESULTS_VERSION
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.log import EvaluationLog, read_results_version
-from quatgrasp.experiment.summary import SUMMARY_FILE, read_summary, results_version_of, summarize, write_summary
+from quatgrasp.experiment.folders import LOG_FILE, RESUME_SUFFIX, SUMMARY_FILE, RunFolder
+from quatgrasp.experiment.summary import results_version_of, summarize
 from quatgrasp.experiment.tasks import RimOutcome, RimTask
 
-LOG_FILE = "evaluations.mcap"
-RESUME_SUFFIX = ".resuming"
-
-__all__ = ["LOG_FILE", "RESUME_SUFFIX", "RunSession", "check_results_version", "replay_of", "run_results_version"]
+__all__ = ["RunSession", "check_results_version", "replay_of", "run_results_version"]
 
 
 def run_results_version(folder: Path) -> int | None:
@@ -34,15 +32,15 @@ def run_results_version(folder: Path) -> int | None:
     Read from summary.json and the logs (evaluations.mcap and a killed resume's `.resuming` copy); a file
     without the field is version 1. InputError naming the folder when its files disagree.
     """
-    folder = Path(folder)
+    run = RunFolder(folder)
     versions: dict[str, int] = {}
-    summary = read_summary(folder)
-    if isinstance(summary, dict):
-        versions[SUMMARY_FILE] = results_version_of(summary, folder / SUMMARY_FILE)
-    for name in (LOG_FILE, LOG_FILE + RESUME_SUFFIX):
-        version = read_results_version(folder / name)
+    summary = run.read_summary()
+    if summary is not None:
+        versions[SUMMARY_FILE] = results_version_of(summary, run.summary_file)
+    for path in (run.log_file, run.resuming_file):
+        version = read_results_version(path)
         if version is not None:
-            versions[name] = version
+            versions[path.name] = version
     if len(set(versions.values())) > 1:
         found = ", ".join(f"{name} says {version}" for name, version in versions.items())
         raise InputError(f"{folder}: its files disagree on the results version ({found}); move the folder away")
@@ -189,5 +187,5 @@ class RunSession:
                 robustness[index] = study
         summary = summarize(self.resolved, records, self.rim_points.tolist(), complete, wall_times, elapsed_s,
                             robustness)
-        write_summary(self.folder, summary)
+        RunFolder(self.folder).write_summary(summary)
         return summary

@@ -12,7 +12,6 @@ search; the parent logs it on /quatgrasp/robustness, and a resume reuses the log
 
 from __future__ import annotations
 
-import os
 import secrets
 import time
 from collections.abc import Sequence
@@ -21,18 +20,15 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
-import yaml
 
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import Config, load_config
-from quatgrasp.experiment.log import read_evaluations, read_robustness
 from quatgrasp.experiment.execute import execute, simulator_for
-from quatgrasp.experiment.run_state import LOG_FILE, RESUME_SUFFIX, RunSession, check_results_version
+from quatgrasp.experiment.folders import CONFIG_FILE, LOG_FILE, RunFolder
+from quatgrasp.experiment.run_state import RunSession, check_results_version
 from quatgrasp.experiment.tasks import build_object, rim_points_of
 from quatgrasp.workers import default_jobs, make_executor
 
-
-CONFIG_FILE = "config.yaml"
 
 __all__ = ["CONFIG_FILE", "LOG_FILE", "Prepared", "RunInterrupted", "RunProgress", "new_run_dir",
            "prepare", "resume_run", "run_experiment"]
@@ -129,9 +125,7 @@ def run_experiment(config: Config, out_dir: Path, jobs: int | None = None,
     """Run `config` in a new folder inside `out_dir` and return that folder (also after Ctrl-C, via raise)."""
     prepared = prepare(config)
     run_dir = new_run_dir(out_dir, config.name)
-    partial_config = run_dir / (CONFIG_FILE + ".partial")
-    partial_config.write_text(yaml.safe_dump(prepared.resolved, sort_keys=False), encoding="utf-8")
-    os.replace(partial_config, run_dir / CONFIG_FILE)  # a resumable folder never holds half a config
+    RunFolder(run_dir).write_config(prepared.resolved)
     try:
         _run(run_dir, prepared, (), jobs, progress, scheduler=scheduler)
     except KeyboardInterrupt:
@@ -146,19 +140,16 @@ def resume_run(run_dir: Path, jobs: int | None = None, progress: RunProgress | N
     A run made with another results version is refused before anything is written: its evaluations
     would differ from new ones for the same config and seed.
     """
-    run_dir = Path(run_dir)
-    config_path, log_path = run_dir / CONFIG_FILE, run_dir / LOG_FILE
-    if not config_path.is_file():
+    run = RunFolder(run_dir)
+    if not run.config_file.is_file():
         raise InputError(f"--resume {run_dir}: not a run folder (no {CONFIG_FILE})")
-    check_results_version(run_dir, f"start it again as a new run: quatgrasp run {config_path}")
-    config = load_config(config_path)
-    partial = log_path.with_name(LOG_FILE + RESUME_SUFFIX)
+    check_results_version(run.path, f"start it again as a new run: quatgrasp run {run.config_file}")
+    config = load_config(run.config_file)
     # A resume killed in turn leaves its unfinished new file beside the old log: salvage both.
-    salvaged = [record for path in (log_path, partial) if path.is_file() for record in read_evaluations(path)[0]]
-    studies = [record for path in (log_path, partial) for record in read_robustness(path)]
+    salvaged, studies = run.salvage()
     prepared = prepare(config)
     try:
-        _run(run_dir, prepared, salvaged, jobs, progress, studies, resuming=True, scheduler=scheduler)
+        _run(run.path, prepared, salvaged, jobs, progress, studies, resuming=True, scheduler=scheduler)
     except KeyboardInterrupt:
-        raise RunInterrupted(run_dir) from None
-    return run_dir
+        raise RunInterrupted(run.path) from None
+    return run.path

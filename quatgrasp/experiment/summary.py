@@ -1,9 +1,8 @@
-"""`summary.json`: per rim point the best grasp found (what a robot needs), plus provenance of the run."""
+"""A run's summary (summary.json, written by `quatgrasp.experiment.folders`): per rim point the best grasp
+found (what a robot needs), plus provenance of the run."""
 
 from __future__ import annotations
 
-import json
-import os
 import platform
 import subprocess
 from collections.abc import Sequence
@@ -15,7 +14,6 @@ from quatgrasp import RESULTS_VERSION, __version__
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import config_digest
 
-SUMMARY_FILE = "summary.json"
 # The parts of an evaluation record a robot needs to execute the grasp.
 GRASP_KEYS = ("flange_pos", "flange_quat", "tcp", "finger_joints", "object_pos", "object_quat")
 _PACKAGES = ("mujoco", "numpy", "scipy", "trimesh", "mcap", "pydantic")
@@ -123,23 +121,3 @@ def summarize(config_resolved: dict[str, Any], records: Sequence[dict[str, Any]]
         "versions": _versions(),
         "git": git_hash(),
     }
-
-
-def read_summary(run_dir: Path) -> dict[str, Any] | None:
-    """A run folder's `summary.json`, or None when the run has not written one yet; InputError if unreadable."""
-    path = Path(run_dir) / SUMMARY_FILE
-    if not path.is_file():
-        return None
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise InputError(f"{path}: not valid JSON ({error})") from None
-
-
-def write_summary(run_dir: Path, summary: dict[str, Any]) -> Path:
-    """Write `run_dir/summary.json` atomically (a reader never sees half a file) and return its path."""
-    target = Path(run_dir) / SUMMARY_FILE
-    partial = target.with_suffix(".json.partial")
-    partial.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-    os.replace(partial, target)
-    return target

@@ -65,7 +65,7 @@ def report_command(
     """
     from quatgrasp.report.grasps import check_renderer
     from quatgrasp.report.writer import write_run_report
-    from quatgrasp.sweep.report import is_sweep_folder, report_sweep
+    from quatgrasp.report.sweep_page import is_sweep_folder, report_sweep
 
     check_renderer(renderer)
 

@@ -2,25 +2,23 @@
 
 A run killed mid-way leaves an unfinished MCAP and a missing or stale summary.json; the summary is then
 recomputed from the evaluations that survived, so a report never shows numbers the log does not hold.
+The files are read through `quatgrasp.experiment.folders.RunFolder`, so a damaged summary.json is one
+error naming it, as everywhere else.
 """
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from quatgrasp.errors import InputError
-from quatgrasp.experiment.log import read_evaluations, read_robustness
+from quatgrasp.experiment.folders import CONFIG_FILE, LOG_FILE, SUMMARY_FILE, RunFolder
 from quatgrasp.experiment.summary import summarize_rim_point
 
-CONFIG_FILE = "config.yaml"
-LOG_FILE = "evaluations.mcap"
-SUMMARY_FILE = "summary.json"
+__all__ = ["CONFIG_FILE", "RunData", "expected_rim_count", "load_run", "recompute_summary", "robustness_cell"]
+
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 # Keys of a logged evaluation the report reads (the log holds more).
 REQUIRED_KEYS = ("rim_index", "iteration", "quaternion", "status", "objective")
@@ -124,34 +122,6 @@ def recompute_summary(
     return summary
 
 
-def _read_yaml(path: Path) -> dict[str, Any]:
-    """The run's resolved config as a dict (empty when the file is missing)."""
-    if not path.is_file():
-        return {}
-    try:
-        loaded = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as error:
-        raise InputError(f"{path}: not valid YAML ({error.__class__.__name__})") from error
-    if loaded is None:
-        return {}
-    if not isinstance(loaded, dict):
-        raise InputError(f"{path}: expected a mapping at the top level")
-    return loaded
-
-
-def _read_summary(path: Path) -> dict[str, Any] | None:
-    """summary.json as a dict, None when missing; a corrupt file counts as missing (a crash mid-write)."""
-    if not path.is_file():
-        return None
-    try:
-        loaded = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError):
-        return None
-    if not isinstance(loaded, dict) or not isinstance(loaded.get("rim_points"), list):
-        return None
-    return loaded
-
-
 def load_run(run_dir: str | Path) -> RunData:
     """Read a run folder; raise InputError naming the folder or file when it is not a readable run.
 
@@ -159,36 +129,37 @@ def load_run(run_dir: str | Path) -> RunData:
     otherwise the summary is recomputed from the evaluations in the log.
     """
     run_dir = Path(run_dir)
+    folder = RunFolder(run_dir)
     if not run_dir.exists():
         raise InputError(f"{run_dir}: run folder does not exist")
     if not run_dir.is_dir():
         raise InputError(f"{run_dir}: not a folder (expected a run folder holding {LOG_FILE})")
-    log_path = run_dir / LOG_FILE
+    log_path = folder.log_file
     if not log_path.is_file():
         raise InputError(f"{log_path}: missing (not a quatgrasp run folder?)")
-    config = _read_yaml(run_dir / CONFIG_FILE)
+    config = folder.read_config() or {}
     with open(log_path, "rb") as stream:
         if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
             raise InputError(f"{log_path}: not an MCAP file")
-    records, log_complete = read_evaluations(log_path)
+    records, log_complete = folder.read_evaluations()
     for position, record in enumerate(records, start=1):
         missing = [key for key in REQUIRED_KEYS if key not in record]
         if missing:
             raise InputError(f"{log_path}: evaluation message {position} lacks {', '.join(missing)} "
                              f"(not a quatgrasp evaluation log?)")
-    previous = _read_summary(run_dir / SUMMARY_FILE)
+    previous = folder.read_summary()
     notes: list[str] = []
     if not log_complete:
         notes.append(f"{LOG_FILE} is not marked complete (the run was interrupted?); "
                      f"{len(records)} evaluations read")
     if previous is None:
-        notes.append(f"{SUMMARY_FILE} is missing or unreadable")
+        notes.append(f"{SUMMARY_FILE} is missing")
     elif not previous.get("complete", False):
         notes.append(f"{SUMMARY_FILE} says the run is not complete")
     complete = log_complete and previous is not None and bool(previous.get("complete", False))
     if complete:
         summary, source = previous, SUMMARY_FILE
     else:
-        summary = recompute_summary(records, config, previous, complete=False, robustness=read_robustness(log_path))
+        summary = recompute_summary(records, config, previous, complete=False, robustness=folder.read_robustness())
         source = "recomputed from the log"
     return RunData(run_dir, config, list(records), summary, complete, source, notes)

@@ -14,9 +14,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.image as mpimg  # noqa: E402 - after choosing the non-GUI backend
 import matplotlib.pyplot as plt  # noqa: E402
-import yaml  # noqa: E402
 
 from quatgrasp.errors import InputError  # noqa: E402
+from quatgrasp.experiment.folders import SweepFolder  # noqa: E402
 
 FIGURE_PNG = "figure2.png"
 
@@ -28,15 +28,14 @@ def best_grasps_figure(sweep_dir: Path, out: Path, method: str = "bamsoo", seed:
     from quatgrasp.report.grasps import render_grasp_pictures, simulate_best_grasps
 
     sweep_dir = Path(sweep_dir)
-    runs = yaml.safe_load((sweep_dir / "sweep.yaml").read_text(encoding="utf-8"))["runs"]
-    chosen = [run for run in runs if str(run["matrix_values"].get(method_axis)) == method
-              and run["matrix_values"].get("optimizer.seed", seed) == seed
-              and (sweep_dir / run["run"] / "evaluations.mcap").is_file()]
+    chosen = [entry for entry in SweepFolder(sweep_dir).read().runs
+              if str(entry.matrix_values.get(method_axis)) == method
+              and entry.matrix_values.get("optimizer.seed", seed) == seed and entry.run.has_log()]
     if not chosen:
         raise InputError(f"{sweep_dir}: no run of method {method} with seed {seed} has a log yet")
     tiles = []
-    for run in chosen:
-        data = load_run(sweep_dir / run["run"])
+    for entry in chosen:
+        data = load_run(entry.folder)
         best = simulate_best_grasps(data)
         if best is None:
             continue

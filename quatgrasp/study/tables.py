@@ -20,10 +20,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402 - after choosing the non-GUI backend
 import numpy as np  # noqa: E402
-import yaml  # noqa: E402
 
 from quatgrasp.errors import InputError  # noqa: E402
-from quatgrasp.experiment.log import read_evaluations  # noqa: E402
+from quatgrasp.experiment.folders import SweepFolder  # noqa: E402
 from quatgrasp.experiment.run_state import run_results_version  # noqa: E402
 
 #: The objective's lowest band starts here: a rim-local, undisturbed success (quatgrasp.sim.grasp).
@@ -76,30 +75,22 @@ def load_searches(sweep_dir: Path, method_axis: str = "optimizer") -> list[RimSe
     The object is the run's config name, the method its `method_axis` matrix value (the optimiser's
     label in the paper sweep). Runs without a log yet are left out.
     """
-    sweep_dir = Path(sweep_dir)
-    try:
-        document = yaml.safe_load((sweep_dir / "sweep.yaml").read_text(encoding="utf-8"))
-        runs = document["runs"]
-    except (OSError, yaml.YAMLError, KeyError, TypeError) as error:
-        raise InputError(f"{sweep_dir / 'sweep.yaml'}: not a sweep folder written by quatgrasp sweep ({error})") from None
     searches = []
-    for run in runs:
-        folder = sweep_dir / run["run"]
-        log = folder / "evaluations.mcap"
-        if not log.is_file():
+    for entry in SweepFolder(sweep_dir).read().runs:
+        folder = entry.run
+        config = folder.read_config() if folder.has_log() else None
+        if config is None:
             continue
-        config = yaml.safe_load((folder / "config.yaml").read_text(encoding="utf-8"))
-        values = run["matrix_values"]
-        method = values.get(method_axis, config["optimizer"]["method"])
-        records, _ = read_evaluations(log)
-        results_version = run_results_version(folder)
+        method = entry.matrix_values.get(method_axis, config["optimizer"]["method"])
+        records, _ = folder.read_evaluations()
+        results_version = run_results_version(folder.path)
         by_rim: dict[int, list[dict[str, Any]]] = {}
         for record in records:
             by_rim.setdefault(int(record["rim_index"]), []).append(record)
         for rim_index, rim_records in sorted(by_rim.items()):
             rim_records.sort(key=lambda record: record["iteration"])
             searches.append(RimSearch(
-                run=run["run"], object=config["name"], method=str(method), seed=int(config["optimizer"]["seed"]),
+                run=entry.name, object=config["name"], method=str(method), seed=int(config["optimizer"]["seed"]),
                 rim_index=rim_index, rim_point=tuple(rim_records[0]["rim_point"]),
                 budget=int(config["optimizer"]["budget"]),
                 objectives=np.array([record["objective"] for record in rim_records], dtype=float),

@@ -14,8 +14,9 @@ from typing import Annotated, Optional
 import typer
 
 from quatgrasp.resources import configs_dir
-from quatgrasp.sweep.engine import entries_of, run_state, run_sweep, sweep_lock, write_sweep_file
-from quatgrasp.sweep.results import (JUNIT_FILE, check_thresholds, collect_rows, verdict, write_junit,
+from quatgrasp.experiment.folders import JUNIT_FILE, SweepFolder
+from quatgrasp.sweep.engine import entries_of, run_state, run_sweep, write_sweep_file
+from quatgrasp.sweep.results import (check_thresholds, collect_rows, verdict, write_junit,
                                      write_summary_files)
 from quatgrasp.sweep.spec import load_sweep
 from quatgrasp.workers import make_executor
@@ -64,7 +65,7 @@ def sweep_command(
         for plan in spec.runs:
             print(f"{plan.name}\t{run_state(sweep_dir / plan.name, plan)}")
         return
-    with make_executor(jobs, scheduler) as executor, sweep_lock(sweep_dir):
+    with make_executor(jobs, scheduler) as executor, SweepFolder(sweep_dir).lock():
         write_sweep_file(spec, sweep_dir, overrides)
         try:
             progress = run_sweep(spec, sweep_dir, executor, echo=_echo)
@@ -77,7 +78,7 @@ def sweep_command(
     sweep_info = {"name": spec.name, "sweep_file": str(spec.path), "runs_total": len(entries)}
     write_summary_files(sweep_dir, sweep_info, spec.axes, entries, rows, result)
     write_junit(sweep_dir / JUNIT_FILE, spec.name, entries, rows, fail_under)
-    from quatgrasp.sweep.plots import COMPARISON_PLOT, comparison_png  # matplotlib: not at CLI start-up
+    from quatgrasp.report.sweep_plots import COMPARISON_PLOT, comparison_png  # matplotlib: not at CLI start-up
 
     (sweep_dir / COMPARISON_PLOT).write_bytes(comparison_png(rows, spec.axes, f"sweep {spec.name}"))
     _echo(f"sweep {spec.name}: {len(progress.finished)} runs finished now, {len(progress.skipped)} were already "

@@ -10,37 +10,24 @@ the sweep refuses it before writing anything.
 
 from __future__ import annotations
 
-import fcntl
 import time
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from quatgrasp import RESULTS_VERSION
-from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import config_digest
 from quatgrasp.experiment.execute import execute
-from quatgrasp.experiment.log import read_evaluations, read_robustness
-from quatgrasp.experiment.run_state import LOG_FILE, RunSession, check_results_version, run_results_version
-from quatgrasp.experiment.runner import CONFIG_FILE, prepare
-from quatgrasp.experiment.summary import read_summary
-from quatgrasp.sweep.results import RunEntry, write_atomic
+from quatgrasp.experiment.folders import RunEntry, RunFolder, SweepFolder
+from quatgrasp.experiment.run_state import RunSession, check_results_version, run_results_version
+from quatgrasp.experiment.runner import prepare
 from quatgrasp.sweep.spec import RunPlan, SweepSpec
 from quatgrasp.workers import Executor
 
-SWEEP_FILE = "sweep.yaml"
 #: The config sections the rim points depend on (with the simulator's, for the up-front checks).
 _PREPARE_SECTIONS = ("object", "rim_points", "gripper", "sim")
-
-
-def is_finished(folder: Path) -> bool:
-    """Whether a run folder holds a complete run (its summary says so and its log exists)."""
-    summary = read_summary(folder)
-    return bool(summary and summary.get("complete")) and (folder / LOG_FILE).is_file()
 
 
 def check_results_versions(spec: SweepSpec, sweep_dir: Path) -> None:
@@ -62,12 +49,12 @@ def run_state(folder: Path, plan: RunPlan) -> str:
     if version is not None and version != RESULTS_VERSION:
         return (f"results version {version}, this quatgrasp makes {RESULTS_VERSION}: the sweep refuses it; "
                 "move it away")
-    if is_finished(folder):
+    run = RunFolder(folder)
+    if run.is_finished():
         return "finished"
-    log_path = folder / LOG_FILE
-    if not log_path.is_file():
+    if not run.has_log():
         return "new"
-    logged = len(read_evaluations(log_path)[0])
+    logged = len(run.read_evaluations()[0])
     budget = plan.config.resolved()["optimizer"]["budget"]
     return f"partial: {logged} evaluations logged (budget {budget} per rim point); the next sweep resumes it"
 
@@ -111,27 +98,7 @@ def write_sweep_file(spec: SweepSpec, sweep_dir: Path, overrides: Sequence[str])
         "runs": [{"run": plan.name, "matrix_values": plan.matrix_values, "base": str(plan.base),
                   "overrides": list(plan.overrides), "config_digest": plan.digest} for plan in spec.runs],
     }
-    path = Path(sweep_dir) / SWEEP_FILE
-    write_atomic(path, yaml.safe_dump(document, sort_keys=False))
-    return path
-
-
-LOCK_FILE = ".sweep.lock"
-
-
-@contextmanager
-def sweep_lock(sweep_dir: Path) -> Iterator[None]:
-    """Hold an exclusive lock on the sweep folder: two sweeps writing the same run folders would corrupt them."""
-    sweep_dir.mkdir(parents=True, exist_ok=True)
-    with open(sweep_dir / LOCK_FILE, "w") as handle:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError as error:
-            raise InputError(f"{sweep_dir}: another quatgrasp sweep is running in this folder") from error
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
+    return SweepFolder(sweep_dir).write(document)
 
 
 def _prepare_runs(plans: Sequence[RunPlan], sweep_dir: Path) -> list[SweepRun]:
@@ -147,12 +114,10 @@ def _prepare_runs(plans: Sequence[RunPlan], sweep_dir: Path) -> list[SweepRun]:
         key = config_digest({section: resolved[section] for section in _PREPARE_SECTIONS})
         if key not in prepared:
             prepared[key] = prepare(plan.config).rim_points
-        folder = Path(sweep_dir) / plan.name
-        log_path = folder / LOG_FILE
-        salvaged = read_evaluations(log_path)[0] if log_path.is_file() else []
-        studies = read_robustness(log_path) if log_path.is_file() else []
-        runs.append(SweepRun(plan, RunSession(folder, resolved, prepared[key], salvaged, studies,
-                                              resuming=log_path.is_file())))
+        run = SweepFolder(sweep_dir).run(plan.name)
+        salvaged, studies = run.salvage()
+        runs.append(SweepRun(plan, RunSession(run.path, resolved, prepared[key], salvaged, studies,
+                                              resuming=run.has_log())))
     return runs
 
 
@@ -167,12 +132,12 @@ def run_sweep(spec: SweepSpec, sweep_dir: Path, executor: Executor,
     """
     sweep_dir = Path(sweep_dir)
     check_results_versions(spec, sweep_dir)
-    skipped = [plan.name for plan in spec.runs if is_finished(sweep_dir / plan.name)]
+    skipped = [plan.name for plan in spec.runs if RunFolder(sweep_dir / plan.name).is_finished()]
     pending = [plan for plan in spec.runs if plan.name not in set(skipped)]
     runs = _prepare_runs(pending, sweep_dir)
     for run in runs:
         run.session.folder.mkdir(parents=True, exist_ok=True)
-        write_atomic(run.session.folder / CONFIG_FILE, yaml.safe_dump(run.session.resolved, sort_keys=False))
+        RunFolder(run.session.folder).write_config(run.session.resolved)
 
     by_session = {id(run.session): run for run in runs}
     total = len(spec.runs) - len(skipped)

@@ -17,43 +17,16 @@ from pathlib import Path
 from typing import Any
 
 from quatgrasp.errors import InputError
-from quatgrasp.experiment.summary import read_summary
-
-SWEEP_SUMMARY_JSON = "summary.json"
-SWEEP_SUMMARY_CSV = "summary.csv"
-JUNIT_FILE = "junit.xml"
+from quatgrasp.experiment.folders import SWEEP_SUMMARY_CSV, SWEEP_SUMMARY_JSON, RunEntry, write_atomic
+from quatgrasp.report.sweep_rows import run_rows
 #: Per-rim-point columns after `run` and the matrix values (`evaluations`: real evaluations logged).
 ROW_FIELDS = ("rim_index", "best_objective", "best_epsilon", "status", "evaluations", "first_success",
               "wall_time_s", "complete")
-#: Status of a row whose run has no summary yet (never started, or interrupted before its first rim point).
-NOT_RUN = "not_run"
-
-
-@dataclass(frozen=True)
-class RunEntry:
-    """What the results need to know about one run: folder name, matrix values, folder path."""
-
-    name: str
-    matrix_values: dict[str, Any]
-    folder: Path
-
-
-def run_rows(run: RunEntry, summary: dict[str, Any] | None) -> list[dict[str, Any]]:
-    """The rows of one run: one per rim point, or a single `not_run` row when it has no summary."""
-    head = {"run": run.name, **run.matrix_values}
-    if summary is None:
-        return [{**head, "rim_index": None, "best_objective": None, "best_epsilon": None, "status": NOT_RUN,
-                 "evaluations": 0, "first_success": None, "wall_time_s": None, "complete": False}]
-    return [{**head, "rim_index": rim["rim_index"], "best_objective": rim["best_objective"],
-             "best_epsilon": rim["best_epsilon"], "status": rim["status"], "evaluations": rim["evaluations"],
-             "first_success": rim["first_success"], "wall_time_s": rim["wall_time_s"],
-             "complete": bool(summary.get("complete"))}
-            for rim in summary["rim_points"]]
 
 
 def collect_rows(runs: Iterable[RunEntry]) -> list[dict[str, Any]]:
     """Every row of every run, in run order then rim order."""
-    return [row for run in runs for row in run_rows(run, read_summary(run.folder))]
+    return [row for run in runs for row in run_rows(run, run.run.read_summary())]
 
 
 @dataclass(frozen=True)
@@ -113,13 +86,6 @@ def _cell(value: Any) -> Any:
     if isinstance(value, (list, dict)):
         return json.dumps(value, separators=(",", ":"))
     return value
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write a file so a reader never sees half of it."""
-    partial = path.with_name(path.name + ".partial")
-    partial.write_text(text, encoding="utf-8")
-    os.replace(partial, path)
 
 
 def write_summary_files(sweep_dir: Path, sweep: dict[str, Any], axes: Sequence[str], runs: Sequence[RunEntry],

@@ -30,10 +30,9 @@ import yaml
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import (BUNDLED_GRIPPERS, PATH_KEYS, Config, ConfigError, apply_overrides,
                                          load_config, read_yaml_mapping)
+from quatgrasp.report.sweep_rows import BASE_AXIS, value_label
 
 SWEEP_KEYS = ("name", "base", "matrix", "set")
-#: The implicit matrix axis of a sweep with several base configs; its values are the configs' file stems.
-BASE_AXIS = "base"
 #: The entry of a mapping matrix value that names it (not a config key).
 LABEL_KEY = "label"
 _NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -88,16 +87,6 @@ def format_override(key: str, value: Any) -> str:
         text = yaml.safe_dump(value, default_flow_style=True, width=10_000).strip()
     text = text.removesuffix("\n...").removesuffix("...").strip()
     return f"{key}={text}"
-
-
-def value_label(value: Any) -> str:
-    """A short, folder-safe label for a matrix value (a path's stem for paths)."""
-    if isinstance(value, str) and ("/" in value or "\\" in value):
-        value = Path(value).stem
-    text = value if isinstance(value, str) else yaml.safe_dump(value, default_flow_style=True).strip()
-    text = text.removesuffix("...").strip()
-    label = re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("_.")
-    return label[:40] or "value"
 
 
 def run_name(matrix_values: dict[str, Any], digest: str) -> str:

@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402 - after choosing the non-interacti
 import numpy as np  # noqa: E402
 
 from quatgrasp.report.plots import figure_png  # noqa: E402
-from quatgrasp.sweep.spec import BASE_AXIS  # noqa: E402
+from quatgrasp.report.sweep_rows import BASE_AXIS  # noqa: E402
 
 COMPARISON_PLOT = "comparison.png"
 #: Axes pooled inside a group: repetitions (seeds) and the things a method is compared across.

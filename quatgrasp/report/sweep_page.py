@@ -1,6 +1,8 @@
 """`quatgrasp report SWEEP_DIR`: the sweep-level page, with each run's own report linked from it.
 
-The numbers come from the run folders themselves (through `quatgrasp.report.data.load_run`, which
+The sweep folder is read through `quatgrasp.experiment.folders.SweepFolder`; this module imports nothing
+from `quatgrasp.sweep` (the sweep imports the rows and the plot from here). The numbers come from the run
+folders themselves (through `quatgrasp.report.data.load_run`, which
 recomputes the summary of a run killed mid-way from its log), not from the sweep's summary.json, so the
 page is right even after a crash. Each run's report is written with the run-level report writer, and
 skipped when it is newer than the run's log and summary.
@@ -19,25 +21,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
 from rich import box
 from rich.table import Table
 
-from quatgrasp.errors import InputError
+from quatgrasp.experiment.folders import RunEntry, SweepFolder
 from quatgrasp.report.data import load_run
 from quatgrasp.report.html import STYLE, status_badge
+from quatgrasp.report.sweep_plots import COMPARISON_PLOT, comparison_png, group_rows
+from quatgrasp.report.sweep_rows import run_rows, value_label
 from quatgrasp.report.writer import INDEX_FILE, write_run_report
-from quatgrasp.sweep.engine import SWEEP_FILE
-from quatgrasp.sweep.plots import COMPARISON_PLOT, comparison_png, group_rows
-from quatgrasp.sweep.results import SWEEP_SUMMARY_JSON, RunEntry, run_rows
-from quatgrasp.sweep.spec import value_label
 
 REPORT_FOLDER = "report"
-
-
 def is_sweep_folder(path: Path) -> bool:
     """Whether `path` is a folder written by `quatgrasp sweep` (it holds sweep.yaml)."""
-    return (Path(path) / SWEEP_FILE).is_file()
+    return SweepFolder(path).is_sweep()
 
 
 @dataclass
@@ -55,31 +52,16 @@ class SweepData:
 
 def load_sweep_folder(sweep_dir: Path) -> SweepData:
     """Read sweep.yaml and every run folder it lists (missing runs appear as `not_run` rows)."""
-    sweep_dir = Path(sweep_dir)
-    try:
-        document = yaml.safe_load((sweep_dir / SWEEP_FILE).read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as error:
-        raise InputError(f"{sweep_dir / SWEEP_FILE}: cannot read the sweep description ({error})") from error
-    try:
-        entries = [RunEntry(run["run"], dict(run["matrix_values"]), sweep_dir / run["run"]) for run in document["runs"]]
-        name, axes = str(document["name"]), list(document["axes"])
-    except (KeyError, TypeError) as error:
-        raise InputError(f"{sweep_dir / SWEEP_FILE}: not a sweep description written by quatgrasp sweep "
-                         f"(missing {error})") from error
+    folder = SweepFolder(sweep_dir)
+    description = folder.read()
     rows: list[dict[str, Any]] = []
     complete: dict[str, bool] = {}
-    for entry in entries:
-        run = load_run(entry.folder) if (entry.folder / "evaluations.mcap").is_file() else None
+    for entry in description.runs:
+        run = load_run(entry.folder) if entry.run.has_log() else None
         complete[entry.name] = bool(run and run.complete)
         rows.extend(run_rows(entry, None if run is None else {**run.summary, "complete": run.complete}))
-    summary_path = sweep_dir / SWEEP_SUMMARY_JSON
-    verdict = None
-    if summary_path.is_file():
-        try:
-            verdict = json.loads(summary_path.read_text(encoding="utf-8")).get("verdict")
-        except json.JSONDecodeError:
-            verdict = None
-    return SweepData(sweep_dir, name, axes, entries, rows, complete, verdict)
+    return SweepData(folder.path, description.name, description.axes, description.runs, rows, complete,
+                     folder.read_verdict())
 
 
 def _median(values: Sequence[float | None]) -> float | None:
@@ -179,7 +161,8 @@ def build_sweep_html(sweep: SweepData, plot_png: bytes, report_links: dict[str, 
 def _report_is_current(folder: Path) -> bool:
     """Whether a run's report is newer than its log and summary (then it is not written again)."""
     index = folder / REPORT_FOLDER / INDEX_FILE
-    sources = [folder / "evaluations.mcap", folder / "summary.json"]
+    run = RunEntry(folder.name, {}, folder).run
+    sources = [run.log_file, run.summary_file]
     return index.is_file() and all(not source.is_file() or source.stat().st_mtime <= index.stat().st_mtime
                                    for source in sources)
 
@@ -191,7 +174,7 @@ def write_sweep_report(sweep_dir: Path, out: Path | None = None, renderer: str =
     out.mkdir(parents=True, exist_ok=True)
     links = {}
     for entry in sweep.entries:
-        if not (entry.folder / "evaluations.mcap").is_file():
+        if not entry.run.has_log():
             continue
         if not _report_is_current(entry.folder):
             write_run_report(load_run(entry.folder), entry.folder / REPORT_FOLDER, renderer=renderer)
