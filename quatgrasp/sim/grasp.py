@@ -39,6 +39,7 @@ from quatgrasp.quality import epsilon as gws_epsilon
 from quatgrasp.quality import epsilon_and_volume as gws_epsilon_and_volume
 from quatgrasp.quality import merge_contacts
 from quatgrasp.sim.gripper import Gripper
+from quatgrasp.sim.objective import objective_for
 from quatgrasp.sim.scene import SceneIndex, build_scene
 
 STATUSES = ("success", "collision_initially", "object_missed", "object_slipped", "object_dropped",
@@ -175,29 +176,6 @@ def _plain(value):
 
 _RESULT_FIELDS = tuple(f.name for f in fields(GraspResult) if f.name != "contacts")
 _CONTACT_FIELDS = tuple(f.name for f in fields(Contact))
-
-
-def _band(epsilon_value: float) -> float:
-    """Map a signed epsilon into (0, 1), monotone, so each holding status keeps a slope."""
-    return 0.5 * (1.0 + np.tanh(epsilon_value / 0.1))
-
-
-def objective_for(status: str, epsilon_value: float, rim_local: bool, penetration: float,
-                  miss_distance: float, disturbed: bool = False) -> float:
-    """The objective formula of the module docstring."""
-    if status == "success":
-        if disturbed:
-            return 2.0 + 0.5 * _band(epsilon_value)
-        return 3.0 + _band(epsilon_value) if rim_local else 2.5 + 0.5 * _band(epsilon_value)
-    if status == "object_slipped":
-        return 1.0 + _band(epsilon_value)
-    if status == "object_dropped":
-        return _band(epsilon_value)
-    if status == "object_missed":
-        return -1.0 - float(np.tanh(miss_distance / 0.05))
-    if status == "collision_initially":
-        return -2.0 - float(np.tanh(penetration / 0.005))
-    return -3.5
 
 
 def _quat_to_mat(q: np.ndarray) -> np.ndarray:

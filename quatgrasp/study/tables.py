@@ -24,9 +24,8 @@ import numpy as np  # noqa: E402
 from quatgrasp.errors import InputError  # noqa: E402
 from quatgrasp.experiment.folders import SweepFolder  # noqa: E402
 from quatgrasp.experiment.run_state import run_results_version  # noqa: E402
+from quatgrasp.sim.objective import RIM_GRASP_OBJECTIVE, is_rim_grasp  # noqa: E402
 
-#: The objective's lowest band starts here: a rim-local, undisturbed success (quatgrasp.sim.grasp).
-RIM_GRASP_OBJECTIVE = 3.0
 #: How close a rim point of the sweep must be to the best-known file's to be the same point (metres).
 RIM_POINT_TOLERANCE = 1e-6
 COMPARISON_MD, COMPARISON_JSON, BEST_SO_FAR_PNG = "comparison.md", "comparison.json", "best_so_far.png"
@@ -133,7 +132,7 @@ def comparison_rows(searches: Sequence[RimSearch], best_known: dict[tuple[str, i
     rows = []
     for (object_name, method), members in groups.items():
         success = [search.first(np.array(search.statuses) == "success") for search in members]
-        rim_grasp = [search.first(search.objectives >= RIM_GRASP_OBJECTIVE) for search in members]
+        rim_grasp = [search.first(is_rim_grasp(search.objectives)) for search in members]
         best_objectives = [float(search.objectives.max()) for search in members]
         best_epsilons = [float(search.epsilons[search.best_index]) for search in members]
         known = [_known_entry(search, best_known) for search in members]
