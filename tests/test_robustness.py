@@ -12,10 +12,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_sim import PALM_DOWN, UPRIGHT, box_object
 
-from quatgrasp.analysis.robustness import (perturbation_trials, perturbed_geoms, rotation_vector_quaternions,
-                                           uniform_ball)
+from quatgrasp.analysis.robustness import perturbation_trials, perturbed_geoms, uniform_ball
 from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import rotation_angle
+from quatgrasp.geometry.so3 import rotation_vector_quaternions
 from quatgrasp.resources import model_path
 from quatgrasp.sim import GraspSimulator, load_gripper
 

@@ -16,7 +16,8 @@ from quatgrasp.experiment.log import read_evaluations
 from quatgrasp.geometry.s3 import canonicalize, random_quaternions, rotation_angle
 from quatgrasp.study.best_known import BestKnownTask, merge_best_known, read_best_known, run_best_known_task, targets_of, tasks_of
 from quatgrasp.study.figure import best_grasps_figure
-from quatgrasp.study.grid import covering_radius_bound, refine_locally, super_fibonacci_rotations
+from quatgrasp.geometry.so3 import covering_radius_bound, super_fibonacci_rotations
+from quatgrasp.study.grid import refine_locally
 from quatgrasp.study.tables import comparison_rows, load_searches, markdown_table, write_study
 from quatgrasp.workers import Worker
 from tests.sweep_helpers import invoke, write_base_config, write_sweep

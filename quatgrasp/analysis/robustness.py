@@ -28,6 +28,7 @@ import numpy as np
 
 from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import quat_multiply
+from quatgrasp.geometry.so3 import rotation_vector_quaternions
 from quatgrasp.sim.grasp import checked_pose
 
 QUANTILES = (0.1, 0.5, 0.9)
@@ -125,14 +126,6 @@ def uniform_ball(rng: np.random.Generator, count: int, radius: float) -> np.ndar
     norms = np.linalg.norm(directions, axis=1, keepdims=True)
     directions = np.divide(directions, norms, out=np.zeros_like(directions), where=norms > 0)
     return directions * (radius * np.cbrt(rng.random((count, 1))))
-
-
-def rotation_vector_quaternions(rotation_vectors: np.ndarray) -> np.ndarray:
-    """Unit quaternions (w, x, y, z) of rotation vectors (..., 3): angle = norm, axis = direction."""
-    angles = np.linalg.norm(rotation_vectors, axis=-1, keepdims=True)
-    # sin(a/2)/a -> 1/2 as a -> 0; np.sinc(x) = sin(pi x)/(pi x)
-    half_sinc = 0.5 * np.sinc(angles / (2 * np.pi))
-    return np.concatenate([np.cos(angles / 2), half_sinc * rotation_vectors], axis=-1)
 
 
 def perturbed_geoms(sim) -> np.ndarray:

@@ -11,14 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
+from quatgrasp.geometry.s3 import random_quaternions
 from quatgrasp.sim.grasp import STATUSES, GraspSimulator, SimSettings
 from quatgrasp.sim.gripper import Gripper, load_gripper
-
-
-def _random_quaternions(n: int, rng: np.random.Generator) -> np.ndarray:
-    """Uniform random unit quaternions (w, x, y, z): normalised 4-D Gaussians are uniform on S^3."""
-    q = rng.standard_normal((n, 4))
-    return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
 def bench_simulator(obj, gripper: Gripper, rim_points, n: int = 300, seed: int = 0,
@@ -40,7 +35,7 @@ def bench_simulator(obj, gripper: Gripper, rim_points, n: int = 300, seed: int =
     per_point = []
     for point in points:
         best, found, local = -np.inf, False, False
-        for q in _random_quaternions(n, rng):
+        for q in random_quaternions(n, rng):
             cpu = time.process_time()
             result = sim.evaluate(point, q)
             cpu = time.process_time() - cpu

@@ -24,7 +24,8 @@ from quatgrasp.experiment.config import config_digest, load_config
 from quatgrasp.experiment.execute import simulator_key
 from quatgrasp.experiment.summary import git_hash, results_version_of
 from quatgrasp.experiment.tasks import build_object, build_simulator, rim_points_of
-from quatgrasp.study.grid import covering_radius_bound, refine_locally, super_fibonacci_rotations
+from quatgrasp.geometry.so3 import covering_radius_bound, super_fibonacci_rotations
+from quatgrasp.study.grid import refine_locally
 from quatgrasp.workers import Worker, make_executor
 
 BEST_KNOWN_KIND = "quatgrasp.best_known"
