@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
-from typing import Any, Optional
+from typing import Annotated, Any, Optional
 
 import typer
 
@@ -97,17 +97,21 @@ def make_progress() -> PlainProgress | RichProgress:
 
 
 def run_command(
-    config: Optional[Path] = typer.Argument(None, help="Experiment config (YAML).", show_default=False),
-    out: Path = typer.Option(Path("runs"), "--out", help="Folder that receives the new run folder."),
-    set_: list[str] = typer.Option([], "--set", help="Override a config key, e.g. optimizer.budget=50 (repeatable)."),
-    jobs: Optional[int] = typer.Option(None, "--jobs", min=1, help="Worker processes (default: one per core)."),
-    resume: Optional[Path] = typer.Option(None, "--resume", help="Continue the interrupted run in RUN_DIR."),
+    config: Annotated[Optional[Path], typer.Argument(help="Experiment config (YAML).", show_default=False)] = None,
+    out: Annotated[Path, typer.Option(help="Folder that receives the new run folder.")] = Path("runs"),
+    set_: Annotated[Optional[list[str]], typer.Option(
+        "--set", help="Override a config key, e.g. optimizer.budget=50 (repeatable).")] = None,
+    jobs: Annotated[Optional[int], typer.Option(min=1, help="Worker processes (default: one per core).")] = None,
+    scheduler: Annotated[Optional[str], typer.Option(
+        help="Run the rim points on a Dask cluster (tcp://HOST:PORT) instead of local processes.")] = None,
+    resume: Annotated[Optional[Path], typer.Option(help="Continue the interrupted run in RUN_DIR.")] = None,
 ) -> None:
     """Search grasp orientations at each rim point of CONFIG; print the new run folder last.
 
     Writes RUN_DIR/config.yaml (resolved), evaluations.mcap (every evaluation) and summary.json.
     Exit 0 when done, 2 on bad input, 130 on Ctrl-C (the log is closed; continue with --resume RUN_DIR).
     """
+    set_ = list(set_ or [])
     from quatgrasp.experiment.runner import RunInterrupted, resume_run, run_experiment
 
     if (config is None) == (resume is None):
@@ -116,9 +120,9 @@ def run_command(
         raise InputError("--set: cannot change the config of a run being resumed")
     try:
         if resume is not None:
-            run_dir = resume_run(resume, jobs, make_progress())
+            run_dir = resume_run(resume, jobs, make_progress(), scheduler)
         else:
-            run_dir = run_experiment(load_config(config, set_), out, jobs, make_progress())
+            run_dir = run_experiment(load_config(config, set_), out, jobs, make_progress(), scheduler)
     except RunInterrupted as interrupted:
         typer.echo(f"interrupted: the log is closed; continue with: quatgrasp run --resume {interrupted.run_dir}",
                    err=True)
@@ -164,9 +168,10 @@ def preview_image(config: Config, grasp_object, rim_points, path: Path) -> Path:
 
 
 def validate_command(
-    config: Path = typer.Argument(..., help="Experiment config (YAML)."),
-    set_: list[str] = typer.Option([], "--set", help="Override a config key, e.g. object.scale=0.001 (repeatable)."),
-    out: Optional[Path] = typer.Option(None, "--out", help="Preview image (default: runs/validate-<name>.png)."),
+    config: Annotated[Path, typer.Argument(help="Experiment config (YAML).")],
+    set_: Annotated[Optional[list[str]], typer.Option(
+        "--set", help="Override a config key, e.g. object.scale=0.001 (repeatable).")] = None,
+    out: Annotated[Optional[Path], typer.Option(help="Preview image (default: runs/validate-<name>.png).")] = None,
 ) -> None:
     """Check CONFIG without running it: load the mesh, its decomposition, the gripper and the rim points.
 
@@ -174,7 +179,7 @@ def validate_command(
     """
     from quatgrasp.experiment.runner import prepare
 
-    loaded = load_config(config, set_)
+    loaded = load_config(config, list(set_ or []))
     prepared = prepare(loaded)
     grasp_object = prepared.grasp_object
     typer.echo(f"config {config}: valid (digest {loaded.digest()})")

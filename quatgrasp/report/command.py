@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from enum import Enum
 from pathlib import Path
 from typing import Annotated
 
@@ -16,6 +17,14 @@ from quatgrasp.report.data import RunData, load_run, robustness_cell
 
 # The plotting and rendering modules (matplotlib, MuJoCo scenes) are imported where they are used: this
 # module loads with the CLI, and so in every spawned worker process of a run, which never reports.
+
+class Renderer(str, Enum):
+    """How grasp pictures are drawn: MuJoCo's renderer (needs GL), matplotlib, or MuJoCo when it works."""
+
+    auto = "auto"
+    mujoco = "mujoco"
+    matplotlib = "matplotlib"
+
 
 STATUS_STYLES = {"success": "green", "object_slipped": "yellow", "object_dropped": "dark_orange",
                  "collision_initially": "bright_black", "simulation_failure": "red"}
@@ -54,7 +63,7 @@ def summary_table(run: RunData) -> Table:
 def report_command(
     run_dir: Annotated[Path, typer.Argument(help="A run folder written by `quatgrasp run`, or a sweep folder of `quatgrasp sweep`.")],
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON instead of the table.")] = False,
-    renderer: Annotated[str, typer.Option(help="Grasp pictures: auto, mujoco or matplotlib.")] = "auto",
+    renderer: Annotated[Renderer, typer.Option(help="How grasp pictures are drawn.")] = Renderer.auto,
     out: Annotated[Path | None, typer.Option(help="Report folder (default RUN_DIR/report).")] = None,
 ) -> None:
     """Summarise a run: a table of the best grasp per rim point, and RUN_DIR/report/index.html with pictures.
@@ -63,11 +72,10 @@ def report_command(
 
     The last line of output is the path of index.html (with --json, stdout holds only the JSON).
     """
-    from quatgrasp.report.grasps import check_renderer
-    from quatgrasp.report.writer import write_run_report
     from quatgrasp.report.sweep_page import is_sweep_folder, report_sweep
+    from quatgrasp.report.writer import write_run_report
 
-    check_renderer(renderer)
+    renderer = Renderer(renderer).value
 
     if is_sweep_folder(run_dir):
         report_sweep(run_dir, as_json=as_json, renderer=renderer, out=out)

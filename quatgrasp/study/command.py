@@ -8,6 +8,8 @@ from typing import Annotated, Optional
 
 import typer
 
+from quatgrasp.report.command import Renderer
+
 
 def _echo(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
@@ -41,7 +43,7 @@ def study_command(
         "docs/study"),
     figure: Annotated[bool, typer.Option(help="Also render figure2.png: each object with its best grasps.")] = True,
     figure_method: Annotated[str, typer.Option(help="The method whose runs figure2.png shows.")] = "bamsoo",
-    renderer: Annotated[str, typer.Option(help="auto, mujoco or matplotlib (for figure2.png).")] = "auto",
+    renderer: Annotated[Renderer, typer.Option(help="How figure2.png's grasp pictures are drawn.")] = Renderer.auto,
 ) -> None:
     """Compare the methods of a sweep against the best-known grasps: tables per object and method, and plots."""
     from quatgrasp.study.figure import FIGURE_PNG, best_grasps_figure
@@ -50,4 +52,4 @@ def study_command(
     for path in write_study(sweep_dir, best_known or [Path("docs/study/best_known.json")], out):
         print(path)
     if figure:
-        print(best_grasps_figure(sweep_dir, out / FIGURE_PNG, method=figure_method, renderer=renderer))
+        print(best_grasps_figure(sweep_dir, out / FIGURE_PNG, method=figure_method, renderer=Renderer(renderer).value))
