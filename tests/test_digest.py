@@ -90,3 +90,29 @@ def test_a_sweep_killed_in_one_clone_resumes_in_another_without_redoing_finished
     for run in load_sweep(there).runs:
         records, complete = read_evaluations(out / "tiny" / run.name / "evaluations.mcap")
         assert complete and len(records) == 2 * run.config.optimizer.budget
+
+
+def test_a_run_folder_under_an_earlier_name_of_the_same_config_is_adopted(tmp_path: Path):
+    sweep = _clone(tmp_path / "clone")
+    out = tmp_path / "out"
+    assert invoke("sweep", sweep, "--out", out, "--jobs", "1", "--set", "rim_points.count=1").exit_code == 0
+    sweep_dir = out / "tiny"
+    description = yaml.safe_load((sweep_dir / "sweep.yaml").read_text())
+    renamed = {}
+    for run in description["runs"]:                  # as an earlier quatgrasp (other digest) named them
+        old = run["run"].rsplit("_", 1)[0] + "_0ld0d1g5"
+        (sweep_dir / run["run"]).rename(sweep_dir / old)
+        renamed[old], run["run"] = run["run"], old
+    (sweep_dir / "sweep.yaml").write_text(yaml.safe_dump(description), encoding="utf-8")
+    first_old, second_old = list(renamed)
+    config = yaml.safe_load((sweep_dir / second_old / "config.yaml").read_text())
+    config["optimizer"]["seed"] = 7                  # no longer the same config: must not be adopted
+    (sweep_dir / second_old / "config.yaml").write_text(yaml.safe_dump(config), encoding="utf-8")
+    stamp = (sweep_dir / first_old / "evaluations.mcap").stat().st_mtime_ns
+
+    result = invoke("sweep", sweep, "--out", out, "--jobs", "1", "--set", "rim_points.count=1")
+    assert result.exit_code == 0, result.output
+    assert f"{first_old}: the same run as {renamed[first_old]}" in result.output
+    assert "1 already finished, 1 to run" in result.output
+    assert (sweep_dir / renamed[first_old] / "evaluations.mcap").stat().st_mtime_ns == stamp
+    assert (sweep_dir / second_old).is_dir() and not (sweep_dir / first_old).exists()

@@ -15,7 +15,7 @@ import typer
 
 from quatgrasp.resources import configs_dir
 from quatgrasp.experiment.folders import JUNIT_FILE, SweepFolder
-from quatgrasp.sweep.engine import entries_of, run_state, run_sweep, write_sweep_file
+from quatgrasp.sweep.engine import adopt_renamed_runs, entries_of, run_state, run_sweep, write_sweep_file
 from quatgrasp.sweep.results import (check_thresholds, collect_rows, verdict, write_junit,
                                      write_summary_files)
 from quatgrasp.sweep.spec import load_sweep
@@ -66,6 +66,7 @@ def sweep_command(
             print(f"{plan.name}\t{run_state(sweep_dir / plan.name, plan)}")
         return
     with make_executor(jobs, scheduler) as executor, SweepFolder(sweep_dir).lock():
+        adopt_renamed_runs(spec, sweep_dir, echo=_echo)
         write_sweep_file(spec, sweep_dir, overrides)
         try:
             progress = run_sweep(spec, sweep_dir, executor, echo=_echo)

@@ -10,6 +10,8 @@ the sweep refuses it before writing anything.
 
 from __future__ import annotations
 
+import json
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -18,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from quatgrasp import RESULTS_VERSION
-from quatgrasp.experiment.config import config_digest
+from quatgrasp.experiment.config import config_digest, location_free
 from quatgrasp.experiment.execute import execute
 from quatgrasp.experiment.folders import RunEntry, RunFolder, SweepFolder
 from quatgrasp.experiment.run_state import RunSession, check_results_version, run_results_version
@@ -79,6 +81,33 @@ class SweepProgress:
 def entries_of(spec: SweepSpec, sweep_dir: Path) -> list[RunEntry]:
     """The results' view of the sweep's runs (name, matrix values, folder)."""
     return [RunEntry(plan.name, plan.matrix_values, Path(sweep_dir) / plan.name) for plan in spec.runs]
+
+
+def adopt_renamed_runs(spec: SweepSpec, sweep_dir: Path, echo: Callable[[str], None] = lambda line: None) -> list[str]:
+    """Rename run folders that an earlier sweep named differently for the same config; return the new names.
+
+    Run names end in the config digest, and the digest of quatgrasp before it became location-free hashed
+    absolute paths. A run listed in the folder's sweep.yaml with the same matrix values as one of `spec`,
+    whose config.yaml is the same config (paths compared by what they point to), is that run under its old
+    name: it is renamed, so its work is kept instead of being done again. Call before `write_sweep_file`.
+    """
+    folder = SweepFolder(sweep_dir)
+    if not folder.is_sweep():
+        return []
+    earlier = {json.dumps(entry.matrix_values, sort_keys=True): entry for entry in folder.read().runs}
+    adopted = []
+    for plan in spec.runs:
+        entry = earlier.get(json.dumps(plan.matrix_values, sort_keys=True))
+        target = folder.run(plan.name).path
+        if entry is None or entry.name == plan.name or target.exists() or not entry.folder.is_dir():
+            continue
+        config = entry.run.read_config()
+        if config is None or location_free(config) != location_free(plan.config.resolved()):
+            continue
+        os.replace(entry.folder, target)
+        adopted.append(plan.name)
+        echo(f"{entry.name}: the same run as {plan.name} under its earlier name; renamed")
+    return adopted
 
 
 def write_sweep_file(spec: SweepSpec, sweep_dir: Path, overrides: Sequence[str]) -> Path:
