@@ -26,6 +26,7 @@ from quatgrasp.experiment.summary import GRASP_KEYS
 from quatgrasp.quality import epsilon
 from quatgrasp.report.data import load_run
 from quatgrasp.resources import model_path
+from quatgrasp.sim import objective_for
 
 # Keys that measure time rather than the result: excluded when runs are compared.
 TIMING_KEYS = ("wall_time_s", "timings")
@@ -64,13 +65,19 @@ def test_run_logs_every_evaluation_readable_by_the_plain_reader(goblet_config: P
                    for _, _, message in make_reader(stream).iter_messages(topics=[EVALUATION_TOPIC])]
     for rim_index in (0, 1):
         mine = [record for record in records if record["rim_index"] == rim_index]
-        assert [record["iteration"] for record in mine] == list(range(1, 21))
+        assert sorted(record["iteration"] for record in mine) == list(range(1, len(mine) + 1))
+        simulated = [record for record in mine if not record.get("screened")]
+        screened = [record for record in mine if record.get("screened")]
+        assert len(simulated) == 20  # the budget counts simulated grasps only
+        assert all(record["status"] == "collision_initially" and record["penetration"] > 0 for record in screened)
     assert all("contacts" in record and len(record["quaternion"]) == 4 for record in records)
     assert all(set(EVALUATION_SCHEMA["required"]) <= set(record) for record in records)
     assert all(set(GRASP_KEYS) <= set(record) for record in records)
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["complete"] is True
     assert [row["evaluations"] for row in summary["rim_points"]] == [20, 20]
+    assert [row["screened"] for row in summary["rim_points"]] == [
+        sum(1 for r in records if r["rim_index"] == index and r.get("screened")) for index in (0, 1)]
     for row in summary["rim_points"]:
         best = max((r for r in records if r["rim_index"] == row["rim_index"]), key=lambda r: r["objective"])
         assert row["best_objective"] == best["objective"] and row["best_quaternion"] == best["quaternion"]
@@ -86,7 +93,7 @@ def test_logged_contacts_recompute_the_logged_epsilon(goblet_config: Path, tmp_p
         contacts = record["contacts"]
         recomputed = epsilon(np.array([c["point"] for c in contacts]), np.array([c["normal"] for c in contacts]),
                              np.array([c["mu"] for c in contacts]), np.array(record["center"]),
-                             record["torque_scale"], record["cone_edges"])
+                             record["torque_scale"], record["cone_edges"], np.array([c["torsion"] for c in contacts]))
         assert recomputed == pytest.approx(record["epsilon"], rel=1e-9, abs=1e-12)
 
 
@@ -112,15 +119,71 @@ def test_missing_mesh_or_bad_rim_point_names_it_before_any_folder(goblet_config:
     assert not out.exists()
 
 
-def test_same_config_and_seed_give_the_same_records(goblet_config: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("batch", ["1", "3"])
+def test_same_config_and_seed_give_the_same_records(goblet_config: Path, tmp_path: Path, batch: str) -> None:
     folders = []
     for jobs in ("1", "2"):
-        result = invoke("run", str(goblet_config), "--out", str(tmp_path), "--jobs", jobs)
+        result = invoke("run", str(goblet_config), "--out", str(tmp_path), "--jobs", jobs,
+                        "--set", f"optimizer.batch={batch}")
         assert result.exit_code == 0, result.stderr
         folders.append(Path(result.stdout.splitlines()[-1]))
     first, second = (comparable(read_evaluations(folder / "evaluations.mcap")[0]) for folder in folders)
-    assert len(first) == 12 and first == second
+    assert sum(not record.get("screened") for record in first) == 12 and first == second
     assert folders[0] != folders[1]
+
+
+@pytest.mark.parametrize("method", ["random", "tpe", "cmaes", "soo", "direct"])
+def test_the_example_runs_with_any_method_set_alone(method: str, tmp_path: Path) -> None:
+    example = Path(__file__).resolve().parents[1] / "configs" / "example.yaml"
+    result = invoke("run", str(example), "--out", str(tmp_path), "--jobs", "1", "--set", f"optimizer.method={method}",
+                    "--set", "optimizer.budget=3", "--set", "rim_points.count=1", "--set", "robustness.trials=0")
+    assert result.exit_code == 0, result.stderr
+    summary = json.loads((Path(result.stdout.splitlines()[-1]) / "summary.json").read_text())
+    assert summary["method"] == method and summary["complete"] and summary["rim_points"][0]["evaluations"] == 3
+
+
+def test_a_budget_no_method_can_hold_is_refused_with_its_limit(goblet_config: Path, tmp_path: Path) -> None:
+    result = invoke("run", str(goblet_config), "--out", str(tmp_path / "runs"), "--set",
+                    "optimizer.budget=1000000000")
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    assert "error: optimizer.budget: bamsoo holds at most 20000 evaluations per search, got 1000000000" in \
+        result.stderr
+    assert not (tmp_path / "runs").exists()
+
+
+def test_screening_off_simulates_every_orientation_and_marks_none(goblet_config: Path, tmp_path: Path) -> None:
+    runs = {}
+    for screen in ("true", "false"):
+        result = invoke("run", str(goblet_config), "--out", str(tmp_path / screen), "--jobs", "1",
+                        "--set", f"optimizer.screen={screen}", "--set", "optimizer.budget=20")
+        runs[screen] = read_evaluations(Path(result.stdout.splitlines()[-1]) / "evaluations.mcap")[0]
+    assert not any(record.get("screened") for record in runs["false"]) and len(runs["false"]) == 40
+    screened = [record for record in runs["true"] if record.get("screened")]
+    assert screened and len(runs["true"]) == 40 + len(screened)
+    for record in screened:  # the collision band of the objective, told to the optimiser as a real value
+        assert record["status"] == "collision_initially" and record["steps"] == 0
+        assert record["objective"] == objective_for("collision_initially", 0.0, False, record["penetration"], 0.0)
+
+
+def test_a_batched_screened_run_cut_anywhere_resumes_to_the_uninterrupted_one(goblet_config: Path,
+                                                                              tmp_path: Path) -> None:
+    options = ["--jobs", "1", "--set", "optimizer.batch=3", "--set", "optimizer.budget=14", "--set",
+               "robustness.trials=0"]
+    result = invoke("run", str(goblet_config), "--out", str(tmp_path), *options)
+    run_dir = Path(result.stdout.splitlines()[-1])
+    full, _ = read_evaluations(run_dir / "evaluations.mcap")
+    assert any(record.get("screened") for record in full)
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    for cut in (1, 5, 11, len(full) - 1):  # inside batches, between them, and with screened records around
+        (run_dir / "summary.json").unlink()
+        kept = [record for record in full if record["iteration"] <= cut or record["rim_index"] == 1]
+        with EvaluationLog(run_dir / "evaluations.mcap", config) as log:
+            for record in kept:
+                log.write(record)
+        result = invoke("run", "--resume", str(run_dir), "--jobs", "1")
+        assert result.exit_code == 0, result.stderr
+        records, complete = read_evaluations(run_dir / "evaluations.mcap")
+        assert complete and comparable(records) == comparable(full)
 
 
 def test_run_folders_never_collide(tmp_path: Path) -> None:
@@ -228,9 +291,9 @@ def test_ctrl_c_closes_the_log_and_exits_130(goblet_config: Path, tmp_path: Path
 def test_resume_refuses_a_log_from_another_setup(goblet_config: Path, tmp_path: Path) -> None:
     result = invoke("run", str(goblet_config), "--out", str(tmp_path), "--jobs", "1")
     run_dir = Path(result.stdout.splitlines()[-1])
-    config_text = (run_dir / "config.yaml").read_text()
-    (run_dir / "config.yaml").write_text(config_text.replace("seed: 0\n  options", "seed: 5\n  options", 1))
-    assert "seed: 5" in (run_dir / "config.yaml").read_text()
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    config["optimizer"]["seed"] = 5
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(config))
     result = invoke("run", "--resume", str(run_dir), "--jobs", "1")
     assert result.exit_code == 2
     assert "cannot be resumed" in result.stderr
@@ -280,7 +343,7 @@ def test_resume_of_a_run_killed_after_its_last_study_completes_the_log(goblet_co
     run_dir = Path(result.stdout.splitlines()[-1])
     log_path = run_dir / "evaluations.mcap"
     records, studies = read_evaluations(log_path)[0], read_robustness(log_path)
-    assert len(records) == 12 and len(studies) == 2
+    assert sum(not record.get("screened") for record in records) == 12 and len(studies) == 2
     # killed after the last study was flushed, before the log was marked complete and summary.json written
     (run_dir / "summary.json").unlink()
     with EvaluationLog(log_path, yaml.safe_load((run_dir / "config.yaml").read_text())) as log:

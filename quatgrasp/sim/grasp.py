@@ -1,6 +1,6 @@
 """One grasp, simulated and scored: `GraspSimulator.evaluate(rim_point, q) -> GraspResult`.
 
-The episode follows DESIGN.md 5 (after RobWork's GraspTaskSimulator): place the open hand with its TCP at
+The episode follows RobWork's GraspTaskSimulator (docs/design.md, "One grasp"): place the open hand with its TCP at
 the rim point and flange orientation q (object frame, w-first), check the approach for collisions, close
 the preset on one command, settle, collect the hand-object contacts, score their wrench space, lift
 0.10 m and classify. The hand is a free body, gravity-compensated and welded to a mocap target, so it
@@ -29,6 +29,7 @@ import copy
 import math
 import time
 from dataclasses import dataclass, field, fields
+from typing import Any, Mapping
 
 import mujoco
 import numpy as np
@@ -38,6 +39,7 @@ from quatgrasp.errors import InputError
 from quatgrasp.quality import epsilon as gws_epsilon
 from quatgrasp.quality import epsilon_and_volume as gws_epsilon_and_volume
 from quatgrasp.quality import merge_contacts
+from quatgrasp.quality import volume as gws_volume
 from quatgrasp.sim.gripper import Gripper
 from quatgrasp.sim.objective import objective_for
 from quatgrasp.sim.scene import SceneIndex, build_scene
@@ -45,6 +47,7 @@ from quatgrasp.sim.scene import SceneIndex, build_scene
 STATUSES = ("success", "collision_initially", "object_missed", "object_slipped", "object_dropped",
             "simulation_failure")
 STAGES = ("initial", "closed", "lifted")
+CONTACT_MODELS = ("soft", "point")
 
 # MuJoCo warnings that mean the state is not physical; an index array into data.warning.number (cheap to check)
 _FAILURE_WARNING_IDS = np.array([int(w) for w in (
@@ -56,7 +59,7 @@ _FAILURE_WARNING_IDS = np.array([int(w) for w in (
 class SimSettings:
     """Physics and protocol of one grasp episode (SI units: metres, seconds, radians)."""
 
-    timestep: float = 0.002  # 4 ms doubles penetration past a 3 mm wall (DESIGN.md 5)
+    timestep: float = 0.002  # 4 ms doubles penetration past a 3 mm wall (docs/design.md)
     approach: float = 0.0  # retreat along the palm normal checked for collisions; 0 = the paper's fixed pose
     approach_step: float = 0.005  # spacing of the collision checks along the approach
     collision_tolerance: float = 1e-4  # initial penetration tolerated (m)
@@ -83,6 +86,12 @@ class SimSettings:
     # orientation) up to the last check where no hand geom is within a safe margin of the object or the
     # table, and simulate from there. False simulates every step from the open pose.
     replay_free_close: bool = True
+    # How the GWS scores contacts: "soft" gives each contact the torsional friction MuJoCo's own contact has
+    # (friction[2] for condim >= 4, 0 for condim 3), "point" scores point contacts with friction only.
+    contact_model: str = "soft"
+    # GWS volume of each success (a second hull); false leaves it NaN, to be rescored where it is reported
+    # (`rescore_volume` of the logged record).
+    score_volume: bool = True
 
     def __post_init__(self) -> None:
         positive = ("timestep", "approach_step", "close_time", "lift_time", "slip_threshold", "impratio",
@@ -106,15 +115,32 @@ class SimSettings:
             raise InputError(f"sim.check_every: must be an integer >= 1, got {self.check_every!r}")
         if not isinstance(self.replay_free_close, bool):
             raise InputError(f"sim.replay_free_close: must be true or false, got {self.replay_free_close!r}")
+        if self.contact_model not in CONTACT_MODELS:
+            raise InputError(f"sim.contact_model: must be one of {', '.join(CONTACT_MODELS)}, "
+                             f"got {self.contact_model!r}")
+        if not isinstance(self.score_volume, bool):
+            raise InputError(f"sim.score_volume: must be true or false, got {self.score_volume!r}")
+
+
+@dataclass(frozen=True)
+class Precheck:
+    """Whether the open hand is free at a pose, its deepest penetration (m), and the `collision_initially`
+    result of a blocked pose (None when free)."""
+
+    free: bool
+    penetration: float
+    result: GraspResult | None = None
 
 
 @dataclass(frozen=True)
 class Contact:
-    """A hand-object contact in the object frame: point, unit normal into the object, friction mu."""
+    """A hand-object contact in the object frame: point, unit normal into the object, friction mu and the
+    torsional friction (m) the GWS scored it with (0 for a point contact)."""
 
     point: np.ndarray
     normal: np.ndarray
     mu: float
+    torsion: float = 0.0
 
 
 @dataclass
@@ -124,7 +150,7 @@ class GraspResult:
     status: str
     objective: float
     epsilon: float
-    volume: float  # GWS hull volume, computed for successes only (NaN otherwise)
+    volume: float  # GWS hull volume, computed for successes only (NaN otherwise, or with score_volume off)
     contacts: list[Contact]
     center: np.ndarray
     torque_scale: float
@@ -176,6 +202,22 @@ def _plain(value):
 
 _RESULT_FIELDS = tuple(f.name for f in fields(GraspResult) if f.name != "contacts")
 _CONTACT_FIELDS = tuple(f.name for f in fields(Contact))
+
+
+def rescore_volume(record: Mapping[str, Any]) -> float:
+    """GWS volume of a logged evaluation (`GraspResult.to_dict()`, as the MCAP log stores it) from its logged
+    contacts, centre, torque scale and cone edges: the value the simulator reports for a success with
+    `score_volume` on, bit for bit, for a record logged with it off. A contact without `torsion` (a log from
+    before soft contacts) is a point contact; a record without contacts has volume 0.0."""
+    contacts = record["contacts"]
+    if not contacts:
+        return 0.0
+    points = np.array([c["point"] for c in contacts], dtype=float)
+    normals = np.array([c["normal"] for c in contacts], dtype=float)
+    mu = np.array([c["mu"] for c in contacts], dtype=float)
+    torsion = np.array([c.get("torsion", 0.0) for c in contacts], dtype=float)
+    return gws_volume(points, normals, mu, np.asarray(record["center"], dtype=float), float(record["torque_scale"]),
+                      int(record["cone_edges"]), torsion)
 
 
 def _quat_to_mat(q: np.ndarray) -> np.ndarray:
@@ -406,6 +448,15 @@ class GraspSimulator:
         result, _ = self._episode(rim_point, q, capture=None)
         return result
 
+    def precheck(self, rim_point, q) -> Precheck:
+        """The check `evaluate` starts with, alone: is the open hand free at this pose and along its approach?
+
+        Costs one collision pass per approach step (no simulation). For a blocked pose, `result` is the
+        `collision_initially` GraspResult that `evaluate` would return, so screening loses nothing.
+        """
+        result, penetration = self._episode(rim_point, q, capture=None, precheck_only=True)
+        return Precheck(free=result is None, penetration=float(penetration), result=result)
+
     def final_state(self, rim_point, q, stage: str = "closed") -> mujoco.MjData:
         """A copy of MjData at `stage` ("initial", "closed", "lifted") of the same deterministic episode.
 
@@ -486,20 +537,28 @@ class GraspSimulator:
             best = min(best, mujoco.mj_geomDistance(model, data, int(hand[i]), int(obj[j]), cap, None))
         return max(0.0, float(best))
 
-    def _object_contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Hand-object contacts in the object frame: points, normals into the object, mu."""
+    def _object_contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Hand-object contacts in the object frame: points, normals into the object, mu and torsion.
+
+        Torsion is the contact's own torsional friction (``friction[2]``, metres) where its condim lets it
+        resist torsion (4 or 6), 0 for condim 3 or with ``contact_model: point``.
+        """
         data, idx = self.data, self.index
         hits = self._hand_contacts(self._hand_object_pairs)
         if hits.size == 0:
-            return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+            return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0)
         contact = data.contact
+        if self.settings.contact_model == "soft":
+            torsion = np.where(contact.dim[hits] >= 4, contact.friction[hits, 2], 0.0)
+        else:
+            torsion = np.zeros(hits.size)
         normals = contact.frame[hits, :3].copy()
         # frame[:3] points geom1 -> geom2: into the object when it is geom2, out of it when it is geom1
         normals[idx.is_object_geom[contact.geom1[hits]]] *= -1.0
         obj_pos = data.xpos[idx.object_body]
         obj_rot = data.xmat[idx.object_body].reshape(3, 3)
         points = (contact.pos[hits] - obj_pos) @ obj_rot
-        return points, normals @ obj_rot, contact.friction[hits, 0].copy()
+        return points, normals @ obj_rot, contact.friction[hits, 0].copy(), torsion
 
     def _check(self, start: np.ndarray) -> None:
         """Raise _Unstable on NaN state, a MuJoCo failure warning or an object flung far away."""
@@ -518,7 +577,9 @@ class GraspSimulator:
         mujoco.mj_step(self.model, self.data, nstep=n)
         timing["step_s"] += time.perf_counter() - tic
 
-    def _episode(self, rim_point, q, capture: str | None) -> tuple[GraspResult, mujoco.MjData | None]:
+    def _episode(self, rim_point, q, capture: str | None, precheck_only: bool = False):
+        """Run the episode: (GraspResult, captured MjData or None); with `precheck_only`, a free pose stops
+        after the collision check and gives (None, deepest penetration)."""
         tic = time.perf_counter()
         settings, model, data, idx = self.settings, self.model, self.data, self.index
         rim, quat, flange = self._pose(rim_point, q)
@@ -526,7 +587,7 @@ class GraspSimulator:
         state: dict = {"penetration": 0.0, "miss_distance": 0.0, "slip": 0.0, "epsilon": 0.0, "volume": float("nan"),
                        "rim_distance": float("nan"), "rim_local": False, "message": "",
                        "object_shift": 0.0, "object_tilt": 0.0, "disturbed": False,
-                       "contacts": (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))}
+                       "contacts": (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0))}
         captured: list[mujoco.MjData] = []
 
         def snapshot(stage: str) -> None:
@@ -556,6 +617,8 @@ class GraspSimulator:
         snapshot("initial")
         if state["penetration"] > settings.collision_tolerance:
             status = "collision_initially"
+        elif precheck_only:
+            return None, state["penetration"]
 
         try:
             if status is None:
@@ -569,7 +632,7 @@ class GraspSimulator:
         if capture is not None and not captured:
             captured.append(copy.copy(data))
 
-        points, normals, mu = state["contacts"]
+        points, normals, mu, torsion = state["contacts"]
         objective = objective_for(status, state["epsilon"], state["rim_local"], state["penetration"],
                                   state["miss_distance"], state["disturbed"])
         finger = data.qpos[idx.finger_qpos]
@@ -579,7 +642,8 @@ class GraspSimulator:
             objective=float(objective),
             epsilon=float(state["epsilon"]),
             volume=float(state["volume"]),
-            contacts=[Contact(point=p, normal=n, mu=float(m)) for p, n, m in zip(points, normals, mu)],
+            contacts=[Contact(point=p, normal=n, mu=float(m), torsion=float(t))
+                      for p, n, m, t in zip(points, normals, mu, torsion)],
             center=self._center.copy(),
             torque_scale=self._torque_scale,
             cone_edges=settings.cone_edges,
@@ -604,6 +668,8 @@ class GraspSimulator:
             message=state["message"],
             timings=timing,
         )
+        if precheck_only:
+            return result, state["penetration"]
         return result, (captured[0] if captured else None)
 
     def _close_and_lift(self, start: np.ndarray, rim: np.ndarray, state: dict, timing: dict[str, float],
@@ -644,13 +710,13 @@ class GraspSimulator:
         state["disturbed"] = (state["object_shift"] > settings.max_object_shift
                               or state["object_tilt"] > settings.max_object_tilt)
 
-        points, normals, mu = self._object_contacts()
+        points, normals, mu, torsion = self._object_contacts()
         if len(points) == 0:
             state["miss_distance"] = self._miss_distance()
             return "object_missed"
         tic = time.perf_counter()
-        points, normals, mu = merge_contacts(points, normals, mu, settings.contact_merge_tol)
-        state["contacts"] = (points, normals, mu)
+        state["contacts"] = merge_contacts(points, normals, mu, settings.contact_merge_tol, torsion=torsion)
+        points = state["contacts"][0]
         timing["hull_s"] = time.perf_counter() - tic
         # rim locality in the object's rest frame: where on the object the fingers closed
         state["rim_distance"] = float(np.linalg.norm(points - rim, axis=1).max())
@@ -684,15 +750,13 @@ class GraspSimulator:
         return "success"
 
     def _score(self, status: str, state: dict, timing: dict[str, float]) -> None:
-        """GWS epsilon of the closed grasp's contacts, and its volume for a success, once the status is known.
-
-        Scoring after the lift lets a success take both from one 6-D hull, while grasps that fell keep the
-        cheap epsilon (a least-squares distance when the origin is outside, no hull).
-        """
+        """GWS epsilon of the closed grasp's contacts, and its volume for a success (unless `score_volume`
+        is off), once the status is known: the volume needs qhull's full hull, epsilon only the facets
+        nearest the origin (or a least-squares distance when the origin is outside)."""
         tic = time.perf_counter()
-        points, normals, mu = state["contacts"]
-        args = (points, normals, mu, self._center, self._torque_scale, self.settings.cone_edges)
-        if status == "success":
+        points, normals, mu, torsion = state["contacts"]
+        args = (points, normals, mu, self._center, self._torque_scale, self.settings.cone_edges, torsion)
+        if status == "success" and self.settings.score_volume:
             state["epsilon"], state["volume"] = gws_epsilon_and_volume(*args)
         else:
             state["epsilon"] = gws_epsilon(*args)
