@@ -89,7 +89,8 @@ def test_a_sweep_killed_in_one_clone_resumes_in_another_without_redoing_finished
         run.name for run in load_sweep(there).runs)
     for run in load_sweep(there).runs:
         records, complete = read_evaluations(out / "tiny" / run.name / "evaluations.mcap")
-        assert complete and len(records) == 2 * run.config.optimizer.budget
+        simulated = [record for record in records if not record.get("screened")]
+        assert complete and len(simulated) == 2 * run.config.optimizer.budget
 
 
 def test_a_run_folder_under_an_earlier_name_of_the_same_config_is_adopted(tmp_path: Path):

@@ -10,7 +10,7 @@ from hypothesis.extra.numpy import arrays
 from quatgrasp.geometry.s3 import canonicalize, quat_multiply, quat_to_matrix, rotate_vectors, rotation_angle
 from quatgrasp.geometry.so3 import axis_angle_quaternions, rotation_vector_quaternions, super_fibonacci_rotations
 
-VECTORS = arrays(float, 3, elements=st.floats(-2.0, 2.0, allow_nan=False))
+VECTORS = arrays(float, 3, elements=st.floats(-1.8, 1.8, allow_nan=False))  # norms below pi
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 
