@@ -10,100 +10,26 @@ the sweep refuses it before writing anything.
 
 from __future__ import annotations
 
-import copy
-import dataclasses
-import fcntl
-import signal
-import threading
+import json
+import os
 import time
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
-import yaml
 
 from quatgrasp import RESULTS_VERSION
-from quatgrasp.errors import InputError
-from quatgrasp.experiment.config import PATH_KEYS, config_digest
-from quatgrasp.experiment.log import read_evaluations, read_robustness
-from quatgrasp.experiment.run_state import LOG_FILE, RunSession, check_results_version, run_results_version
-from quatgrasp.experiment.runner import CONFIG_FILE, prepare
-from quatgrasp.experiment.summary import read_summary
-from quatgrasp.experiment.tasks import RimOutcome, RimTask, build_simulator, robustness_settings, run_rim_task
-from quatgrasp.resources import models_dir
-from quatgrasp.sweep.executors import Executor
-from quatgrasp.sweep.results import RunEntry, write_atomic
+from quatgrasp.experiment.config import config_digest, location_free
+from quatgrasp.experiment.execute import execute
+from quatgrasp.experiment.folders import RunEntry, RunFolder, SweepFolder
+from quatgrasp.experiment.run_state import RunSession, check_results_version, run_results_version
+from quatgrasp.experiment.runner import prepare
 from quatgrasp.sweep.spec import RunPlan, SweepSpec
+from quatgrasp.workers import Executor
 
-SWEEP_FILE = "sweep.yaml"
-#: The config sections a simulator depends on: runs sharing them share one simulator per worker.
-_SIMULATOR_SECTIONS = ("object", "gripper", "sim")
 #: The config sections the rim points depend on (with the simulator's, for the up-front checks).
 _PREPARE_SECTIONS = ("object", "rim_points", "gripper", "sim")
-#: Simulators kept per worker thread (each holds a compiled MuJoCo model of one object and gripper).
-_SIMULATOR_CACHE_SIZE = 4
-
-_worker_state = threading.local()
-
-
-@dataclass(frozen=True)
-class SweepTask:
-    """A rim task and where the submitting machine keeps the bundled models (a worker's may be elsewhere)."""
-
-    rim_task: RimTask
-    bundled_models: str
-
-
-def localize_paths(config: dict[str, Any], bundled_models: str) -> dict[str, Any]:
-    """The config with paths into the submitter's bundled models folder moved into this machine's.
-
-    A cluster worker has quatgrasp installed in its own place, so a bundled mesh's absolute path from the
-    submitting machine may not exist there. Other paths (a user's meshes) must be the same on every worker,
-    e.g. on a shared file system.
-    """
-    local = models_dir()
-    moved = copy.deepcopy(config)
-    for dotted in PATH_KEYS:
-        section, key = dotted.split(".")
-        value = moved.get(section, {}).get(key)
-        if not isinstance(value, str) or Path(value).exists():
-            continue
-        try:
-            relative = Path(value).relative_to(bundled_models)
-        except ValueError:
-            continue
-        if (local / relative).exists():
-            moved[section][key] = str(local / relative)
-    return moved
-
-
-def run_sweep_task(task: SweepTask) -> RimOutcome:
-    """Search one rim point of one run in a worker, reusing this thread's simulator for the same object."""
-    config = localize_paths(task.rim_task.config, task.bundled_models)
-    key = config_digest({section: config[section] for section in _SIMULATOR_SECTIONS})
-    cache: dict[str, Any] = getattr(_worker_state, "simulators", None) or {}
-    _worker_state.simulators = cache
-    simulator = cache.pop(key, None)
-    if simulator is None:
-        simulator = build_simulator(config)
-    cache[key] = simulator
-    while len(cache) > _SIMULATOR_CACHE_SIZE:
-        cache.pop(next(iter(cache)))
-    return run_rim_task(dataclasses.replace(task.rim_task, config=config), simulator=simulator)
-
-
-def ignore_interrupts() -> None:
-    """Worker initializer: Ctrl-C goes to the parent, which closes every open log before it exits."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def is_finished(folder: Path) -> bool:
-    """Whether a run folder holds a complete run (its summary says so and its log exists)."""
-    summary = read_summary(folder)
-    return bool(summary and summary.get("complete")) and (folder / LOG_FILE).is_file()
 
 
 def check_results_versions(spec: SweepSpec, sweep_dir: Path) -> None:
@@ -125,12 +51,12 @@ def run_state(folder: Path, plan: RunPlan) -> str:
     if version is not None and version != RESULTS_VERSION:
         return (f"results version {version}, this quatgrasp makes {RESULTS_VERSION}: the sweep refuses it; "
                 "move it away")
-    if is_finished(folder):
+    run = RunFolder(folder)
+    if run.is_finished():
         return "finished"
-    log_path = folder / LOG_FILE
-    if not log_path.is_file():
+    if not run.has_log():
         return "new"
-    logged = len(read_evaluations(log_path)[0])
+    logged = len(run.read_evaluations()[0])
     budget = plan.config.resolved()["optimizer"]["budget"]
     return f"partial: {logged} evaluations logged (budget {budget} per rim point); the next sweep resumes it"
 
@@ -157,6 +83,33 @@ def entries_of(spec: SweepSpec, sweep_dir: Path) -> list[RunEntry]:
     return [RunEntry(plan.name, plan.matrix_values, Path(sweep_dir) / plan.name) for plan in spec.runs]
 
 
+def adopt_renamed_runs(spec: SweepSpec, sweep_dir: Path, echo: Callable[[str], None] = lambda line: None) -> list[str]:
+    """Rename run folders that an earlier sweep named differently for the same config; return the new names.
+
+    Run names end in the config digest, and the digest of quatgrasp before it became location-free hashed
+    absolute paths. A run listed in the folder's sweep.yaml with the same matrix values as one of `spec`,
+    whose config.yaml is the same config (paths compared by what they point to), is that run under its old
+    name: it is renamed, so its work is kept instead of being done again. Call before `write_sweep_file`.
+    """
+    folder = SweepFolder(sweep_dir)
+    if not folder.is_sweep():
+        return []
+    earlier = {json.dumps(entry.matrix_values, sort_keys=True): entry for entry in folder.read().runs}
+    adopted = []
+    for plan in spec.runs:
+        entry = earlier.get(json.dumps(plan.matrix_values, sort_keys=True))
+        target = folder.run(plan.name).path
+        if entry is None or entry.name == plan.name or target.exists() or not entry.folder.is_dir():
+            continue
+        config = entry.run.read_config()
+        if config is None or location_free(config) != location_free(plan.config.resolved()):
+            continue
+        os.replace(entry.folder, target)
+        adopted.append(plan.name)
+        echo(f"{entry.name}: the same run as {plan.name} under its earlier name; renamed")
+    return adopted
+
+
 def write_sweep_file(spec: SweepSpec, sweep_dir: Path, overrides: Sequence[str]) -> Path:
     """Record what this sweep folder holds: the sweep file, its expansion and every run's overrides.
 
@@ -174,27 +127,7 @@ def write_sweep_file(spec: SweepSpec, sweep_dir: Path, overrides: Sequence[str])
         "runs": [{"run": plan.name, "matrix_values": plan.matrix_values, "base": str(plan.base),
                   "overrides": list(plan.overrides), "config_digest": plan.digest} for plan in spec.runs],
     }
-    path = Path(sweep_dir) / SWEEP_FILE
-    write_atomic(path, yaml.safe_dump(document, sort_keys=False))
-    return path
-
-
-LOCK_FILE = ".sweep.lock"
-
-
-@contextmanager
-def sweep_lock(sweep_dir: Path) -> Iterator[None]:
-    """Hold an exclusive lock on the sweep folder: two sweeps writing the same run folders would corrupt them."""
-    sweep_dir.mkdir(parents=True, exist_ok=True)
-    with open(sweep_dir / LOCK_FILE, "w") as handle:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError as error:
-            raise InputError(f"{sweep_dir}: another quatgrasp sweep is running in this folder") from error
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
+    return SweepFolder(sweep_dir).write(document)
 
 
 def _prepare_runs(plans: Sequence[RunPlan], sweep_dir: Path) -> list[SweepRun]:
@@ -210,12 +143,10 @@ def _prepare_runs(plans: Sequence[RunPlan], sweep_dir: Path) -> list[SweepRun]:
         key = config_digest({section: resolved[section] for section in _PREPARE_SECTIONS})
         if key not in prepared:
             prepared[key] = prepare(plan.config).rim_points
-        folder = Path(sweep_dir) / plan.name
-        log_path = folder / LOG_FILE
-        salvaged = read_evaluations(log_path)[0] if log_path.is_file() else []
-        studies = read_robustness(log_path) if log_path.is_file() else []
-        runs.append(SweepRun(plan, RunSession(folder, resolved, prepared[key], salvaged, studies,
-                                              resuming=log_path.is_file())))
+        run = SweepFolder(sweep_dir).run(plan.name)
+        salvaged, studies = run.salvage()
+        runs.append(SweepRun(plan, RunSession(run.path, resolved, prepared[key], salvaged, studies,
+                                              resuming=run.has_log())))
     return runs
 
 
@@ -230,40 +161,26 @@ def run_sweep(spec: SweepSpec, sweep_dir: Path, executor: Executor,
     """
     sweep_dir = Path(sweep_dir)
     check_results_versions(spec, sweep_dir)
-    skipped = [plan.name for plan in spec.runs if is_finished(sweep_dir / plan.name)]
+    skipped = [plan.name for plan in spec.runs if RunFolder(sweep_dir / plan.name).is_finished()]
     pending = [plan for plan in spec.runs if plan.name not in set(skipped)]
     runs = _prepare_runs(pending, sweep_dir)
     for run in runs:
         run.session.folder.mkdir(parents=True, exist_ok=True)
-        write_atomic(run.session.folder / CONFIG_FILE, yaml.safe_dump(run.session.resolved, sort_keys=False))
+        RunFolder(run.session.folder).write_config(run.session.resolved)
 
-    tasks: list[SweepTask] = []
-    owners: list[SweepRun] = []
-    bundled_models = str(models_dir())
-    for run in runs:
-        for rim_task in run.session.tasks():
-            studied = rim_task.robustness is not None or robustness_settings(rim_task.config) is None
-            if len(rim_task.replay) == run.session.budget and studied:  # fully salvaged: nothing to do
-                run.session.finish_rim(RimOutcome(rim_task.rim_index, rim_task.rim_point, list(rim_task.replay),
-                                                  0.0, rim_task.robustness))
-                continue
-            tasks.append(SweepTask(rim_task, bundled_models))
-            owners.append(run)
-    echo(f"sweep {spec.name}: {len(spec.runs)} runs, {len(skipped)} already finished, {len(runs)} to run "
-         f"({len(tasks)} rim-point tasks on {executor.workers} worker(s))")
-
+    by_session = {id(run.session): run for run in runs}
+    total = len(spec.runs) - len(skipped)
     finished: list[str] = []
     incomplete: list[str] = []
     started = time.perf_counter()
+
+    def announce(units: int) -> None:
+        echo(f"sweep {spec.name}: {len(spec.runs)} runs, {len(skipped)} already finished, {len(runs)} to run "
+             f"({units} rim-point tasks on {executor.workers} worker(s))")
+
     try:
-        for run in runs:
-            if run.session.done:
-                _finish(run, finished, incomplete, len(spec.runs) - len(skipped), started, echo)
-        for task_index, outcome in executor.map_unordered(run_sweep_task, tasks):
-            run = owners[task_index]
-            run.session.accept(outcome)
-            if run.session.done:
-                _finish(run, finished, incomplete, len(spec.runs) - len(skipped), started, echo)
+        execute([run.session for run in runs], executor, on_start=announce,
+                on_done=lambda session: _finish(by_session[id(session)], finished, incomplete, total, started, echo))
     finally:
         for run in runs:
             if not run.session.done or run.session.is_open:
