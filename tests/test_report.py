@@ -1,4 +1,5 @@
-"""`quatgrasp report`: loading (complete and killed runs), the table, --json, index.html, renderers, errors."""
+"""`quatgrasp report`: loading (complete and killed runs), the table, --json, index.html, renderers, errors,
+and the ranked candidates side by side."""
 
 from __future__ import annotations
 
@@ -7,8 +8,10 @@ import io
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
+from html.parser import HTMLParser
 from pathlib import Path
 
 import mujoco
@@ -394,7 +397,12 @@ def test_real_run_report_renders_every_best_grasp(real_run: Path) -> None:
     result = invoke(str(real_run))
     assert result.exit_code == 0, result.output
     page = (real_run / "report" / "index.html").read_text()
-    assert len(embedded_pngs(page)) == 4 + 2 + 1  # plots, one grasp per rim point, the overview
+    rows = json.loads((real_run / "summary.json").read_text())["rim_points"]
+    candidates = sum(len(row["candidates"] or []) for row in rows)
+    assert candidates >= 2  # the default robustness stage ranks at least one candidate per rim point
+    # plots, one grasp per rim point, the overview, one close-up per candidate
+    assert len(embedded_pngs(page)) == 4 + 2 + 1 + candidates
+    assert len(list((real_run / "report").glob("grasp_rim*_cand*.png"))) == candidates
     statuses = {row["status"] for row in json.loads((real_run / "summary.json").read_text())["rim_points"]}
     for status in statuses:
         assert status in result.stdout and status in page
@@ -473,3 +481,152 @@ def test_no_gl_context_falls_back_to_matplotlib(real_run: Path, tmp_path: Path) 
     strict = subprocess.run(command + ["--renderer", "mujoco"], env=env, capture_output=True, text=True, timeout=300)
     assert strict.returncode == 2
     assert strict.stderr.strip().splitlines() == [strict.stderr.strip()] and "--renderer mujoco" in strict.stderr
+
+
+class CandidatePage(HTMLParser):
+    """The candidate tables' rows and the candidate figures of a report page, as (rim, candidate) pairs, with
+    which of them are marked recommended and each row's text."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rim: int | None = None
+        self.row: tuple[int, int] | None = None
+        self.rows: dict[tuple[int, int], str] = {}
+        self.figures: set[tuple[int, int]] = set()
+        self.recommended_rows: set[tuple[int, int]] = set()
+        self.recommended_figures: set[tuple[int, int]] = set()
+        self.figure_images: dict[tuple[int, int], str] = {}
+        self.figure: tuple[int, int] | None = None
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        attributes = dict(attrs)
+        marked = "recommended" in (attributes.get("class") or "").split()
+        if tag == "table" and "candidates" in (attributes.get("class") or "").split():
+            self.rim = int(attributes["data-rim"])
+        elif tag == "tr" and self.rim is not None and "data-candidate" in attributes:
+            self.row = (self.rim, int(attributes["data-candidate"]))
+            self.rows[self.row] = ""
+            if marked:
+                self.recommended_rows.add(self.row)
+        elif tag == "figure" and "data-candidate" in attributes:
+            self.figure = (int(attributes["data-rim"]), int(attributes["data-candidate"]))
+            self.figures.add(self.figure)
+            if marked:
+                self.recommended_figures.add(self.figure)
+        elif tag == "img" and self.figure is not None:
+            self.figure_images[self.figure] = attributes["src"] or ""
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag == "table":
+            self.rim = None
+        elif tag == "tr":
+            self.row = None
+        elif tag == "figure":
+            self.figure = None
+
+    def handle_data(self, data: str) -> None:
+        if self.row is not None:
+            self.rows[self.row] += data + " "
+
+
+def with_candidates(real_run: Path, target: Path) -> tuple[Path, dict[int, list[dict]], dict[int, int]]:
+    """A copy of the real run whose summary.json lists chosen candidates: for rim point 0 three logged
+    evaluations (the third recommended), for rim point 1 its best and an orientation never logged (the
+    first recommended). Each has its own success rates, so a row showing another's numbers is caught."""
+    from quatgrasp.experiment.log import read_evaluations
+
+    shutil.copytree(real_run, target, ignore=shutil.ignore_patterns("report"))
+    summary = json.loads((target / "summary.json").read_text())
+    records = {(r["rim_index"], r["iteration"]): r for r in read_evaluations(target / "evaluations.mcap")[0]}
+
+    def entry(record: dict, trials: int, successes: int, local: int) -> dict:
+        return {"iteration": record.get("iteration"), "quaternion": record["quaternion"],
+                "objective": record.get("objective"), "epsilon": record.get("epsilon"),
+                "status": record.get("status"), "trials": trials, "success_rate": successes / trials,
+                "local_success_rate": local / trials}
+
+    rows = summary["rim_points"]
+    candidates = {
+        0: [entry(records[(0, 1)], 10, 3, 1), entry(records[(0, 2)], 10, 6, 2), entry(records[(0, 4)], 10, 9, 7)],
+        1: [entry(records[(1, rows[1]["best_iteration"])], 8, 5, 3),
+            entry({"quaternion": [0.0, 0.0, 0.0, 1.0]}, 8, 1, 0)],
+    }
+    recommended = {0: 2, 1: 0}
+    for row in rows:
+        row["candidates"], row["recommended"] = candidates[row["rim_index"]], recommended[row["rim_index"]]
+    (target / "summary.json").write_text(json.dumps(summary))
+    return target, candidates, recommended
+
+
+def test_report_shows_every_candidate_and_marks_the_recommended_one(real_run: Path, tmp_path: Path) -> None:
+    run, candidates, recommended = with_candidates(real_run, tmp_path / "ranked")
+    result = invoke(str(run))
+    assert result.exit_code == 0, result.output
+    page = CandidatePage()
+    page.feed((run / "report" / "index.html").read_text())
+    every = {(rim, k) for rim, entries in candidates.items() for k in range(len(entries))}
+    assert set(page.rows) == every and page.figures == every
+    marked = {(rim, k) for rim, k in recommended.items()}
+    assert page.recommended_rows == marked and page.recommended_figures == marked
+    for (rim, k), text in page.rows.items():
+        entry = candidates[rim][k]
+        hits = round(entry["success_rate"] * entry["trials"])
+        local = round(entry["local_success_rate"] * entry["trials"])
+        assert f"{hits}/{entry['trials']}" in text and f"{local}/{entry['trials']}" in text
+        assert ("recommended" in text) == ((rim, k) in marked)
+        picture = run / "report" / f"grasp_rim{rim}_cand{k}.png"
+        image = np.asarray(Image.open(picture).convert("RGB"))
+        assert image.std() > 10 and near_white_fraction(image) <= 0.5  # a picture, not a blank frame
+        embedded = page.figure_images[(rim, k)].removeprefix("data:image/png;base64,")
+        assert base64.b64decode(embedded) == picture.read_bytes()  # the page shows the file of its candidate
+    # a candidate that names its iteration is that logged evaluation: its close-up is the best grasp's (up to
+    # a few edge pixels: one GL renderer drawing one scene twice differs there); an unlogged one is not
+    pictures = {name: np.asarray(Image.open(run / "report" / f"{name}.png").convert("RGB")).astype(int)
+                for name in ("grasp_rim1", "grasp_rim1_cand0", "grasp_rim1_cand1")}
+    assert np.abs(pictures["grasp_rim1_cand0"] - pictures["grasp_rim1"]).mean() < 0.05
+    assert np.abs(pictures["grasp_rim1_cand1"] - pictures["grasp_rim1"]).mean() > 1.0
+    terminal = {}
+    for line in result.stdout.splitlines():
+        cells = line.split()
+        if len(cells) >= 7 and cells[0].isdigit() and cells[1].isdigit() and "/" in cells[5]:
+            terminal[(int(cells[0]), int(cells[1]))] = cells
+    assert set(terminal) == every
+    assert {key for key, cells in terminal.items() if cells[-1] == "recommended"} == marked
+    for (rim, k), cells in terminal.items():
+        entry = candidates[rim][k]
+        assert cells[5] == f"{round(entry['success_rate'] * entry['trials'])}/{entry['trials']}"
+
+
+@pytest.mark.parametrize("candidates", [None, []], ids=["robustness-off", "none-listed"])
+def test_a_run_without_candidates_reports_as_before(complete_run: Path, candidates: list | None) -> None:
+    summary = json.loads((complete_run / "summary.json").read_text())
+    for row in summary["rim_points"]:
+        row["candidates"], row["recommended"] = candidates, None
+    (complete_run / "summary.json").write_text(json.dumps(summary))
+    result = invoke(str(complete_run), "--renderer", "matplotlib")
+    assert result.exit_code == 0, result.output
+    page_text = (complete_run / "report" / "index.html").read_text()
+    page = CandidatePage()
+    page.feed(page_text)
+    assert not page.rows and not page.figures and "Candidates per rim point" not in page_text
+    assert "candidates (" not in result.stdout and "success" in result.stdout
+    assert not list((complete_run / "report").glob("*_cand*.png"))
+
+
+def test_candidates_are_tabled_when_the_grasps_cannot_be_rendered(complete_run: Path) -> None:
+    """The fixture's mesh is gone: no close-ups, but the candidates and the recommended mark still show."""
+    summary = json.loads((complete_run / "summary.json").read_text())
+    best = summary["rim_points"][0]
+    best["candidates"] = [{"iteration": 4, "quaternion": best["best_quaternion"], "objective": 0.07, "epsilon": 0.07,
+                           "status": "success", "trials": 4, "success_rate": 0.5, "local_success_rate": 0.25},
+                          {"iteration": 3, "quaternion": RECORDS[2]["quaternion"], "objective": 0.04,
+                           "epsilon": 0.04, "status": "success", "trials": 4, "success_rate": 1.0,
+                           "local_success_rate": 0.75}]
+    best["recommended"] = 1
+    (complete_run / "summary.json").write_text(json.dumps(summary))
+    result = invoke(str(complete_run), "--renderer", "matplotlib")
+    assert result.exit_code == 0, result.output
+    page = CandidatePage()
+    page.feed((complete_run / "report" / "index.html").read_text())
+    assert set(page.rows) == {(0, 0), (0, 1)} and page.recommended_rows == {(0, 1)} and not page.figures
+    assert "3/4" in page.rows[(0, 1)] and "2/4" in page.rows[(0, 0)]

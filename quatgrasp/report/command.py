@@ -51,6 +51,32 @@ def summary_table(run: RunData) -> Table:
     return table
 
 
+def candidates_table(run: RunData) -> Table | None:
+    """Every rim point's ranked candidates: evaluation, epsilon, success and local success under
+    perturbation (hits/trials), the recommended one marked; None when the summary lists none."""
+    from quatgrasp.report.html import format_cell, is_recommended, rate_text, summary_candidates
+
+    rows = [row for row in run.summary["rim_points"] if summary_candidates(row)]
+    if not rows:
+        return None
+    table = Table(title="candidates (re-simulated under perturbation)", title_justify="left",
+                  box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
+    for column in ("rim", "cand", "iteration", "status", "epsilon", "success", "local", "pick"):
+        table.add_column(column, justify="left" if column in ("status", "pick") else "right", no_wrap=True)
+    for row in rows:
+        for k, entry in enumerate(summary_candidates(row)):
+            entry = entry if isinstance(entry, dict) else {}
+            status = entry.get("status") or "-"
+            recommended = is_recommended(row, k)
+            table.add_row(str(row["rim_index"]), str(k), format_cell(entry.get("iteration")),
+                          f"[{STATUS_STYLES.get(status, 'default')}]{status}[/]", format_cell(entry.get("epsilon")),
+                          rate_text(entry.get("success_rate"), entry.get("trials"), percent=False),
+                          rate_text(entry.get("local_success_rate"), entry.get("trials"), percent=False),
+                          "[bold green]recommended[/]" if recommended else "",
+                          style="bold" if recommended else None)
+    return table
+
+
 def report_command(
     run_dir: Annotated[Path, typer.Argument(help="A run folder written by `quatgrasp run`, or a sweep folder of `quatgrasp sweep`.")],
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON instead of the table.")] = False,
@@ -84,6 +110,9 @@ def report_command(
     # a pipe or CI log does not wrap: give the table room instead of rich's 80-column default
     console = Console(width=None if sys.stdout.isatty() else 110)
     console.print(summary_table(run))
+    candidates = candidates_table(run)
+    if candidates is not None:
+        console.print(candidates)
     for note in run.notes:
         console.print(f"[dark_orange]incomplete:[/] {note}", highlight=False)
     index = write_run_report(run, out or run.run_dir / "report", renderer=renderer)

@@ -1,8 +1,9 @@
-"""Pictures of the best grasp at each rim point and one overview of them all (the paper's Figure 2).
+"""Pictures of the best grasp at each rim point, of its ranked candidates, and one overview of all best
+grasps (the paper's Figure 2).
 
-The best orientation of each rim point is simulated again (up to the closed fingers) with a simulator
-built from the run's own config, exactly as the runner built it, then drawn by MuJoCo offscreen or,
-where no GL context can be made, by matplotlib.
+The best orientation of each rim point, and each candidate summary.json lists for it, is simulated again
+(up to the closed fingers) with a simulator built from the run's own config, exactly as the runner built
+it, then drawn by MuJoCo offscreen or, where no GL context can be made, by matplotlib.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import quat_conjugate, quat_multiply, quat_to_matrix
 from quatgrasp.objects import GraspObject
 from quatgrasp.report.data import CONFIG_FILE, RunData
-from quatgrasp.report.html import Picture
+from quatgrasp.report.html import Picture, is_recommended, rate_text, summary_candidates
 from quatgrasp.report.render import (
     GraspScene,
     MujocoRenderer,
@@ -40,12 +41,14 @@ IMAGE_SIZE = (720, 540)  # width, height of every grasp picture and of the overv
 
 @dataclass
 class GraspPictures:
-    """Rendered best grasps by rim index, the overview, the renderer used and anything the reader should know."""
+    """Rendered best grasps by rim index, candidates by rim index then candidate index, the overview, the
+    renderer used and anything the reader should know."""
 
     grasps: dict[int, Picture] = field(default_factory=dict)
     overview: Picture | None = None
     renderer: str = ""
     note: str = ""
+    candidates: dict[int, dict[int, Picture]] = field(default_factory=dict)
 
 
 def best_record(run: RunData, rim_index: int) -> dict[str, Any] | None:
@@ -80,9 +83,54 @@ def _caption(rim_index: int, row: dict[str, Any], record: dict[str, Any]) -> str
             f"contacts (red: points and inward normals).")
 
 
+def candidate_record(run: RunData, rim_index: int, candidate: int) -> dict[str, Any]:
+    """The evaluation behind candidate `candidate` of a rim point: the logged record of the iteration it
+    names (with its contacts), else the summary's entry itself (an orientation without contacts)."""
+    entry = summary_candidates(run.rim_summary(rim_index))[candidate]
+    if entry.get("iteration") is not None:
+        for record in run.rim_records(rim_index):
+            if int(record["iteration"]) == int(entry["iteration"]):
+                return record
+    return {"rim_index": rim_index, **entry}
+
+
+def scored(simulator: Any, run: RunData, record: dict[str, Any]) -> dict[str, Any]:
+    """A record with its contacts: a logged one as it is; one that never was logged (no `contacts`) is
+    simulated and scored again, its status and epsilon then those of this simulation."""
+    if "contacts" in record:
+        return record
+    result = simulator.evaluate(record_rim_point(run, record), np.asarray(record["quaternion"], dtype=float))
+    return {**record, "status": result.status, "epsilon": result.epsilon,
+            "contacts": [{"point": list(map(float, c.point)), "normal": list(map(float, c.normal)), "mu": c.mu}
+                         for c in result.contacts]}
+
+
+def _candidate_caption(rim_index: int, candidate: int, row: dict[str, Any], entry: dict[str, Any],
+                       record: dict[str, Any]) -> str:
+    """What a candidate's picture shows, and how it held under perturbation."""
+    iteration = f"iteration {record['iteration']}" if record.get("iteration") is not None else "not logged"
+    mark = ", RECOMMENDED" if is_recommended(row, candidate) else ""
+    return (f"Rim point {rim_index}, candidate {candidate}{mark} ({iteration}): {record.get('status', '-')}, "
+            f"epsilon {_epsilon_text(record.get('epsilon'))}, success under perturbation "
+            f"{rate_text(entry.get('success_rate'), entry.get('trials'))}, local "
+            f"{rate_text(entry.get('local_success_rate'), entry.get('trials'))}; "
+            f"{len(record.get('contacts') or [])} contacts (red).")
+
+
+@dataclass
+class CandidateScene:
+    """One ranked candidate of a rim point simulated again, with its close-up and its caption."""
+
+    rim_index: int
+    candidate: int
+    scene: GraspScene
+    view: View
+    caption: str
+
+
 @dataclass
 class BestGrasps:
-    """The best grasp of each rim point simulated again, with the views to draw them from."""
+    """The best grasp of each rim point and its candidates simulated again, with the views to draw them from."""
 
     grasp_object: GraspObject
     model: mujoco.MjModel
@@ -92,6 +140,7 @@ class BestGrasps:
     anchored: dict[int, GraspScene]  # moved so the object is at its rest pose (one frame for all)
     views: dict[int, View]
     overall: View
+    candidates: list[CandidateScene] = field(default_factory=list)
 
 
 def check_renderer(renderer: str) -> None:
@@ -147,8 +196,27 @@ def replay_scene(simulator: Any, record: dict[str, Any], rim_point: np.ndarray,
     return GraspScene(simulator.model, data, contacts), grasp_view(focus, reach, flange[:, 0], flange[:, 1], center)
 
 
+def simulate_candidates(run: RunData, simulator: Any) -> list[CandidateScene]:
+    """Re-simulate every candidate summary.json lists, rim point by rim point, up to the closed fingers.
+
+    A candidate naming a logged iteration is that evaluation replayed; one that does not is scored again.
+    """
+    scenes = []
+    for rim_index in run.rim_indices:
+        row = run.rim_summary(rim_index)
+        for candidate, entry in enumerate(summary_candidates(row)):
+            if not isinstance(entry, dict) or len(entry.get("quaternion") or []) != 4:
+                continue
+            record = scored(simulator, run, candidate_record(run, rim_index, candidate))
+            scene, view = replay_scene(simulator, record, record_rim_point(run, record))
+            scenes.append(CandidateScene(rim_index, candidate, scene, view,
+                                         _candidate_caption(rim_index, candidate, row, entry, record)))
+    return scenes
+
+
 def simulate_best_grasps(run: RunData) -> BestGrasps | None:
-    """Re-simulate each rim point's best orientation up to the closed fingers; None when nothing is logged.
+    """Re-simulate each rim point's best orientation, and its candidates, up to the closed fingers; None
+    when nothing is logged.
 
     The simulator is built from the run's config.yaml exactly as the runner builds it. Raises InputError
     when that config no longer loads (for example its mesh was moved).
@@ -178,7 +246,8 @@ def simulate_best_grasps(run: RunData) -> BestGrasps | None:
     rest_rotation = quat_to_matrix(rest_pose[3:])
     bounds = np.asarray(simulator.obj.mesh.bounds) @ rest_rotation.T + rest_pose[:3]
     overall = overview_view(np.vstack([bounds, *hands]))
-    return BestGrasps(simulator.obj, model, index.object_body, chosen, scenes, anchored, views, overall)
+    return BestGrasps(simulator.obj, model, index.object_body, chosen, scenes, anchored, views, overall,
+                      simulate_candidates(run, simulator))
 
 
 def run_simulator(run: RunData) -> Any:
@@ -256,6 +325,9 @@ def _draw_mujoco(gl: MujocoRenderer, best: BestGrasps, run: RunData, pictures: G
         rgb, depth = gl.render(best.anchored[rim_index], best.overall, with_depth=True)
         overview_images.append(rgb)
         overview_depths.append(depth)
+    for item in best.candidates:
+        rgb, _ = gl.render(item.scene, item.view)
+        pictures.candidates.setdefault(item.rim_index, {})[item.candidate] = Picture(png_bytes(rgb), item.caption)
     pictures.overview = Picture(png_bytes(composite_by_depth(overview_images, overview_depths)),
                                 f"The object with the best grasp of all {len(best.chosen)} rim points, each hand where "
                                 f"it holds the object once the fingers closed (object at its rest pose; MuJoCo).")
@@ -268,6 +340,10 @@ def _draw_matplotlib(best: BestGrasps, run: RunData, pictures: GraspPictures) ->
         triangles = object_triangles(vertices, faces, best.scenes[rim_index].data, best.object_body)
         image = render_matplotlib([best.scenes[rim_index]], triangles, best.views[rim_index], *IMAGE_SIZE)
         pictures.grasps[rim_index] = Picture(png_bytes(image), _caption(rim_index, run.rim_summary(rim_index), record))
+    for item in best.candidates:
+        triangles = object_triangles(vertices, faces, item.scene.data, best.object_body)
+        image = render_matplotlib([item.scene], triangles, item.view, *IMAGE_SIZE)
+        pictures.candidates.setdefault(item.rim_index, {})[item.candidate] = Picture(png_bytes(image), item.caption)
     at_rest = best.anchored[best.chosen[0][0]].data
     image = render_matplotlib(list(best.anchored.values()), object_triangles(vertices, faces, at_rest, best.object_body),
                               best.overall, *IMAGE_SIZE)

@@ -6,7 +6,11 @@ import base64
 import html
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
+import numpy as np
+
+from quatgrasp.geometry.s3 import rotation_angle
 from quatgrasp.report.data import RunData, robustness_cell
 from quatgrasp.report.plots import OTHER_STATUS_COLOR, STATUS_COLORS, ordered_statuses, status_counts
 
@@ -24,6 +28,9 @@ th { background: #f3f3f3; } td.text { text-align: left; }
 figure { margin: 0; } figcaption { font-size: 0.85em; color: #555; max-width: 720px; }
 img { max-width: 100%; border: 1px solid #e0e0e0; }
 .meta td { text-align: left; }
+tr.recommended td { background: #e8f5e9; font-weight: 600; }
+figure.recommended img { border: 3px solid #2e7d32; }
+.pick { color: white; background: #2e7d32; border-radius: 3px; padding: 0.1em 0.4em; white-space: nowrap; }
 """
 
 
@@ -46,6 +53,7 @@ class ReportPictures:
     overview: Picture | None = None
     grasp_note: str = ""
     epsilon: Picture | None = None
+    candidates: dict[int, dict[int, Picture]] = field(default_factory=dict)  # rim index -> candidate -> picture
 
 
 def format_cell(value: object, digits: int = 4) -> str:
@@ -57,6 +65,26 @@ def format_cell(value: object, digits: int = 4) -> str:
     return str(value)
 
 
+def summary_candidates(row: dict[str, Any]) -> list[Any]:
+    """A rim point's ranked candidates as summary.json lists them (empty for runs without them)."""
+    candidates = row.get("candidates")
+    return candidates if isinstance(candidates, list) else []
+
+
+def is_recommended(row: dict[str, Any], candidate: int) -> bool:
+    """Whether summary.json recommends candidate `candidate` (0-based) of a rim point."""
+    recommended = row.get("recommended")
+    return isinstance(recommended, int) and not isinstance(recommended, bool) and recommended == candidate
+
+
+def rate_text(rate: Any, trials: Any, percent: bool = True) -> str:
+    """A share of perturbed trials as 'hits/trials (percent)', a dash when it was not measured."""
+    if rate is None or not trials:
+        return "-"
+    hits = f"{round(float(rate) * int(trials))}/{int(trials)}"
+    return f"{hits} ({float(rate):.0%})" if percent else hits
+
+
 def status_badge(status: str | None) -> str:
     """A coloured status label."""
     label = status or "not started"
@@ -64,10 +92,10 @@ def status_badge(status: str | None) -> str:
     return f'<span class="status" style="background:{color}">{html.escape(label)}</span>'
 
 
-def _image(picture: Picture, alt: str) -> str:
-    """A <figure> with the PNG inline as a data URI."""
+def _image(picture: Picture, alt: str, attributes: str = "") -> str:
+    """A <figure> (with already-escaped `attributes`) with the PNG inline as a data URI."""
     data = base64.b64encode(picture.png).decode("ascii")
-    return (f'<figure><img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
+    return (f'<figure{attributes}><img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
             f"<figcaption>{html.escape(picture.caption)}</figcaption></figure>")
 
 
@@ -168,6 +196,66 @@ def _robustness_note(run: RunData) -> str:
             f"; the share of trials that still lift the object.</p>")
 
 
+def _turned_from_first(entry: Any, first: Any) -> str:
+    """Degrees a candidate's orientation is turned from candidate 0's (the best grasp), a dash when unknown."""
+    try:
+        angle = rotation_angle(np.asarray(entry["quaternion"], dtype=float),
+                               np.asarray(first["quaternion"], dtype=float))
+    except (KeyError, TypeError, ValueError):
+        return "-"
+    return f"{np.degrees(float(angle)):.1f}"
+
+
+def candidates_table(row: dict[str, Any]) -> str:
+    """One rim point's ranked candidates: evaluation, score, how far from the best, and how each held under
+    perturbation; the recommended row is marked (class "recommended" and a label)."""
+    candidates = summary_candidates(row)
+    body = []
+    for k, entry in enumerate(candidates):
+        entry = entry if isinstance(entry, dict) else {}
+        recommended = is_recommended(row, k)
+        cells = [str(k), format_cell(entry.get("iteration")), status_badge(entry.get("status")),
+                 format_cell(entry.get("objective")), format_cell(entry.get("epsilon")),
+                 _turned_from_first(entry, candidates[0]),
+                 rate_text(entry.get("success_rate"), entry.get("trials")),
+                 rate_text(entry.get("local_success_rate"), entry.get("trials")),
+                 '<span class="pick">recommended</span>' if recommended else ""]
+        attributes = ' class="recommended"' if recommended else ""
+        body.append(f'<tr{attributes} data-candidate="{k}">'
+                    + "".join(f'<td class="text">{c}</td>' if i in (2, 8) else f"<td>{c}</td>"
+                              for i, c in enumerate(cells)) + "</tr>")
+    header = ["candidate", "iteration", "status", "objective", "epsilon", "turned from candidate 0 (deg)",
+              "success under perturbation", "local success", ""]
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    return f'<table class="candidates" data-rim="{int(row["rim_index"])}"><tr>{head}</tr>{"".join(body)}</table>'
+
+
+def _candidates_section(run: RunData, pictures: ReportPictures) -> str:
+    """Per rim point with candidates: their table and their close-ups side by side (empty without any)."""
+    rows = [row for row in run.summary["rim_points"] if summary_candidates(row)]
+    if not rows:
+        return ""
+    settings = run.config.get("robustness") if isinstance(run.config.get("robustness"), dict) else {}
+    separation = settings.get("candidate_separation_deg")
+    apart = f" at least {float(separation):g}&deg; apart" if separation is not None else ""
+    parts = [f"<h2>Candidates per rim point</h2><p>The best distinct grasps of each rim point's best objective "
+             f"band{apart}, best first, each re-simulated under the perturbation above. <em>Local success</em>: "
+             f"the trial lifts the object with every contact still near the rim point. The recommended "
+             f"candidate stays a local success most often (ties: success, then epsilon); the success "
+             f"under perturbation in the first table is its own study, with fresh trials. "
+             f"<code>quatgrasp show RUN_DIR --rim I --candidate K</code> replays one.</p>"]
+    for row in rows:
+        rim_index = int(row["rim_index"])
+        figures = []
+        for k, picture in sorted(pictures.candidates.get(rim_index, {}).items()):
+            recommended = ' class="recommended"' if is_recommended(row, k) else ""
+            figures.append(_image(picture, f"rim point {rim_index} candidate {k}",
+                                  f'{recommended} data-rim="{rim_index}" data-candidate="{k}"'))
+        parts.append(f"<h3>Rim point {rim_index}</h3>{candidates_table(row)}"
+                     f'<div class="grid candidate-grid">{"".join(figures)}</div>')
+    return "\n".join(parts)
+
+
 def build_html(run: RunData, pictures: ReportPictures) -> str:
     """The whole report page as one string."""
     if run.complete:
@@ -193,6 +281,7 @@ def build_html(run: RunData, pictures: ReportPictures) -> str:
 {note}
 {overview}
 <div class="grid">{grasp_figures}</div>
+{_candidates_section(run, pictures)}
 <h2>Best grasp poses (object frame)</h2>
 {poses_table(run)}
 <h2>Convergence</h2>

@@ -55,7 +55,7 @@ def select_evaluation(run: RunData, rim: int, iteration: int | None = None,
     A candidate is entry `candidate` (0-based, in summary order) of the rim point's `candidates` list;
     when it names a logged `iteration`, that record (with its contacts) is used.
     """
-    from quatgrasp.report.grasps import best_record
+    from quatgrasp.report.grasps import best_record, candidate_record
 
     if iteration is not None and candidate is not None:
         raise InputError("--iteration and --candidate: give one of them, not both")
@@ -72,10 +72,8 @@ def select_evaluation(run: RunData, rim: int, iteration: int | None = None,
         chosen = candidates[candidate]
         if not isinstance(chosen, dict) or len(chosen.get("quaternion") or []) != 4:
             raise InputError(f"--candidate {candidate}: its entry in summary.json has no quaternion")
-        logged = [r for r in records if chosen.get("iteration") is not None
-                  and int(r["iteration"]) == int(chosen["iteration"])]
-        record = logged[0] if logged else {"rim_index": rim, **chosen}
-        return Selection(rim, record, f"candidate{candidate}", f"candidate {candidate} of rim point {rim}")
+        return Selection(rim, candidate_record(run, rim, candidate), f"candidate{candidate}",
+                         f"candidate {candidate} of rim point {rim}")
     if not records:
         raise InputError(f"--rim {rim}: rim point {rim} has no logged evaluations yet")
     if iteration is None:
@@ -129,18 +127,13 @@ def show_command(
     By default the best evaluation of rim point 0, with the fingers closed. Without a display the PNG goes
     to RUN_DIR/report/show_rim{I}_{it N|candidate K}_{stage}.png; without OpenGL it is drawn by matplotlib.
     """
-    from quatgrasp.report.grasps import record_rim_point, render_scene, replay_scene, run_simulator
+    from quatgrasp.report.grasps import record_rim_point, render_scene, replay_scene, run_simulator, scored
     from quatgrasp.report.render import png_bytes
 
     run = load_run(run_dir)
     selection = select_evaluation(run, rim, iteration, candidate)
     simulator = run_simulator(run)
-    record = selection.record
-    if not record.get("contacts") and "status" not in record:  # a candidate not in the log: score it again
-        result = simulator.evaluate(record_rim_point(run, record), record["quaternion"])
-        record = {**record, "status": result.status, "epsilon": result.epsilon,
-                  "contacts": [{"point": list(map(float, c.point)), "normal": list(map(float, c.normal)),
-                                "mu": c.mu} for c in result.contacts]}
+    record = scored(simulator, run, selection.record)  # a candidate not in the log is scored again
     scene, view = replay_scene(simulator, record, record_rim_point(run, record), stage.value)
     status = f"{record.get('status', '?')}, epsilon {float(record.get('epsilon') or 0.0):.4g}"
     print(f"show: {selection.description}: {status}; stage {stage.value}", file=sys.stderr)

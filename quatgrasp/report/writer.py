@@ -14,7 +14,8 @@ INDEX_FILE = "index.html"
 
 
 def run_pictures(run: RunData, renderer: str = "auto") -> ReportPictures:
-    """Every picture of a run report: the plots, and the rendered best grasps when they can be made.
+    """Every picture of a run report: the plots, and the rendered best grasps and candidates when they can
+    be made.
 
     Grasps cannot be rendered when the run's object or gripper no longer loads (a moved mesh); the report
     then says why instead of failing, since the plots and the table still hold.
@@ -37,7 +38,7 @@ def run_pictures(run: RunData, renderer: str = "auto") -> ReportPictures:
         pictures.grasp_note = "No evaluations logged yet: no grasp to render."
         return pictures
     grasps = render_grasp_pictures(run, best, renderer)
-    pictures.grasps, pictures.overview = grasps.grasps, grasps.overview
+    pictures.grasps, pictures.overview, pictures.candidates = grasps.grasps, grasps.overview, grasps.candidates
     pictures.grasp_note = " ".join(part for part in (grasps.note, f"Rendered with {grasps.renderer}."
                                                      if grasps.renderer else "") if part)
     return pictures
@@ -53,6 +54,8 @@ def write_run_report(run: RunData, out_dir: str | Path, renderer: str = "auto") 
     if pictures.epsilon is not None:
         files["epsilon.png"] = pictures.epsilon
     files.update({f"grasp_rim{i}.png": picture for i, picture in pictures.grasps.items()})
+    files.update({f"grasp_rim{i}_cand{k}.png": picture
+                  for i, by_candidate in pictures.candidates.items() for k, picture in by_candidate.items()})
     if pictures.overview is not None:
         files["overview.png"] = pictures.overview
     for name, picture in files.items():
