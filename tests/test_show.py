@@ -82,7 +82,7 @@ def test_stages_show_different_moments_of_one_episode(real_run: Path, tmp_path: 
 @pytest.mark.parametrize(("args", "named"), [
     (["--rim", "2"], "--rim 2"),
     (["--rim", "-1"], "--rim -1"),
-    (["--iteration", "5"], "--iteration 5"),
+    (["--iteration", "9999"], "--iteration 9999"),  # screened records count too: far beyond any log
     (["--iteration", "0"], "--iteration 0"),
     (["--candidate", "0"], "--candidate 0"),
     (["--iteration", "1", "--candidate", "0"], "--iteration and --candidate"),
@@ -132,3 +132,26 @@ def test_candidates_of_the_summary_are_replayed(real_run: Path, tmp_path: Path) 
     assert "candidate 1 of rim point 0" in unlogged.stderr and picture(tmp_path / "c1.png").std() > 10
     beyond = show(str(run), "--candidate", "2")
     assert beyond.exit_code == 2 and "candidates 0-1" in beyond.stderr
+
+
+def test_the_reports_candidate_close_up_is_what_show_replays(real_run: Path, tmp_path: Path) -> None:
+    """`report` draws candidate K of a rim point as `show --candidate K` replays it: one replay, two doors
+    (up to a few edge pixels: one GL renderer drawing one scene twice differs there)."""
+    from quatgrasp.experiment.log import read_evaluations
+
+    run = tmp_path / "ranked"
+    shutil.copytree(real_run, run, ignore=shutil.ignore_patterns("report"))
+    summary = json.loads((run / "summary.json").read_text())
+    records = [r for r in read_evaluations(run / "evaluations.mcap")[0] if r["rim_index"] == 1]
+    summary["rim_points"][1]["candidates"] = [{"quaternion": r["quaternion"], "iteration": r["iteration"]}
+                                              for r in records[:2]] + [{"quaternion": [0.0, 1.0, 0.0, 0.0]}]
+    summary["rim_points"][1]["recommended"] = 1
+    (run / "summary.json").write_text(json.dumps(summary))
+    report = CliRunner().invoke(app, ["report", str(run)])
+    assert report.exit_code == 0, report.output
+    for k in range(3):
+        replayed = show(str(run), "--rim", "1", "--candidate", str(k), "--image", str(tmp_path / f"c{k}.png"))
+        assert replayed.exit_code == 0, replayed.output
+        drawn = picture(run / "report" / f"grasp_rim1_cand{k}.png").astype(int)
+        assert np.abs(drawn - picture(tmp_path / f"c{k}.png").astype(int)).mean() < 0.05
+    assert np.abs(picture(tmp_path / "c0.png").astype(int) - picture(tmp_path / "c2.png").astype(int)).mean() > 1.0
