@@ -595,6 +595,10 @@ def test_report_shows_every_candidate_and_marks_the_recommended_one(real_run: Pa
     for (rim, k), cells in terminal.items():
         entry = candidates[rim][k]
         assert cells[5] == f"{round(entry['success_rate'] * entry['trials'])}/{entry['trials']}"
+    # the rim point's own robustness study is then the recommended candidate's: the first table says whose
+    page_text = (run / "report" / "index.html").read_text()
+    assert "of candidate 2" in page_text and "of candidate 0" not in page_text
+    assert len(re.findall(r" \d+/\d+\* ", result.stdout)) == 1  # rim 0 only: rim 1 recommends its best grasp
 
 
 @pytest.mark.parametrize("candidates", [None, []], ids=["robustness-off", "none-listed"])

@@ -25,9 +25,10 @@ def summary_table(run: RunData) -> Table:
     """Rim point, status of its best evaluation, best epsilon, evaluations to first success, wall time.
 
     "1st success" is the 1-based iteration of the first successful evaluation, "-" when none succeeded;
-    "robust" is how many perturbed re-simulations of the best grasp succeeded ("-": no study).
+    "robust" is how many perturbed re-simulations of the recommended grasp succeeded ("-": no study),
+    marked "*" where that is a candidate other than the best grasp.
     """
-    from quatgrasp.report.html import format_cell
+    from quatgrasp.report.html import format_cell, studied_candidate
 
     state = "complete" if run.complete else "INCOMPLETE"
     table = Table(title=f"{run.name}: {state} ({run.summary_source})", title_justify="left",
@@ -43,7 +44,7 @@ def summary_table(run: RunData) -> Table:
             " ".join(f"{c:.3f}" for c in point) if point else "-",
             f"[{STATUS_STYLES.get(status, 'default')}]{status}[/]",
             format_cell(row.get("best_epsilon")),
-            format_cell(robustness_cell(row)),
+            format_cell(robustness_cell(row)) + ("" if studied_candidate(row) is None else "*"),
             format_cell(row.get("first_success")),
             format_cell(row.get("evaluations")),
             format_cell(row.get("wall_time_s"), 3),
@@ -59,7 +60,8 @@ def candidates_table(run: RunData) -> Table | None:
     rows = [row for row in run.summary["rim_points"] if summary_candidates(row)]
     if not rows:
         return None
-    table = Table(title="candidates (re-simulated under perturbation)", title_justify="left",
+    table = Table(title="candidates (robust* above: the recommended one's study)",
+                  title_justify="left",
                   box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
     for column in ("rim", "cand", "iteration", "status", "epsilon", "success", "local", "pick"):
         table.add_column(column, justify="left" if column in ("status", "pick") else "right", no_wrap=True)

@@ -85,6 +85,16 @@ def rate_text(rate: Any, trials: Any, percent: bool = True) -> str:
     return f"{hits} ({float(rate):.0%})" if percent else hits
 
 
+def studied_candidate(row: dict[str, Any]) -> int | None:
+    """The candidate whose robustness study a rim point's row shows when it is not the best grasp
+    (candidate 0), else None: the study is of the recommended candidate."""
+    recommended = row.get("recommended")
+    if not summary_candidates(row) or not row.get("robustness") or isinstance(recommended, bool) \
+            or not isinstance(recommended, int) or recommended == 0:
+        return None
+    return recommended
+
+
 def status_badge(status: str | None) -> str:
     """A coloured status label."""
     label = status or "not started"
@@ -125,7 +135,9 @@ def summary_table(run: RunData) -> str:
             status_badge(row.get("status")),
             format_cell(row.get("best_objective")),
             format_cell(row.get("best_epsilon")),
-            f"{robust} ({rate:.0%})" if robust is not None and rate is not None else "-",
+            (f"{robust} ({rate:.0%})" + ("" if studied_candidate(row) is None
+                                         else f" of candidate {studied_candidate(row)}")
+             if robust is not None and rate is not None else "-"),
             format_cell(study.get("epsilon_median")),
             format_cell(row.get("first_success")),
             format_cell(row.get("evaluations")),
@@ -189,7 +201,8 @@ def _robustness_note(run: RunData) -> str:
     study = next((row["robustness"] for row in run.summary["rim_points"] if row.get("robustness")), None)
     if study is None:
         return ""
-    return (f"<p>Success under perturbation: the best grasp re-simulated {int(study['trials'])} times with its "
+    return (f"<p>Success under perturbation: the recommended grasp (the best one unless a candidate below "
+            f"says otherwise) re-simulated {int(study['trials'])} times with its "
             f"TCP moved within a {1000 * float(study['position_noise']):g} mm ball, its orientation turned by up "
             f"to {float(study['angle_noise_deg']):g}&deg; about a random axis and the object's and pads' friction "
             f"scaled by a factor in [{1 - float(study['friction_scale']):g}, {1 + float(study['friction_scale']):g}]"
