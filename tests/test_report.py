@@ -477,7 +477,9 @@ def test_no_gl_context_falls_back_to_matplotlib(real_run: Path, tmp_path: Path) 
     fallback = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
     assert fallback.returncode == 0, fallback.stderr
     page = (tmp_path / "report" / "index.html").read_text()
-    assert "drawn with matplotlib instead" in page and len(embedded_pngs(page)) == 7
+    rows = json.loads((real_run / "summary.json").read_text())["rim_points"]
+    candidates = sum(len(row["candidates"] or []) for row in rows)
+    assert "drawn with matplotlib instead" in page and len(embedded_pngs(page)) == 7 + candidates
     strict = subprocess.run(command + ["--renderer", "mujoco"], env=env, capture_output=True, text=True, timeout=300)
     assert strict.returncode == 2
     assert strict.stderr.strip().splitlines() == [strict.stderr.strip()] and "--renderer mujoco" in strict.stderr
