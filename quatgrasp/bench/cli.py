@@ -73,8 +73,16 @@ def bench_command(
                                             "and outside it, median of --repeats in-process runs; writes "
                                             "overhead.json."),
     repeats: int = typer.Option(3, "--repeats", min=1, help="Runs of --overhead (medians are reported)."),
+    physics: Optional[str] = typer.Option(None, "--physics", help="Compare simulation settings with the defaults "
+                                          "instead: comma-separated candidates, 'noise' or 'all' (see "
+                                          "docs/physics.md); every bundled object; writes physics.json."),
+    orientations: int = typer.Option(20, "--orientations", min=1, help="Grasps per rim point of --physics."),
+    objects: Optional[str] = typer.Option(None, "--objects", help="Comma-separated bundled objects of --physics."),
 ) -> None:
     """Run every optimiser on test functions over SO(3) with known maxima; print and save the table."""
+    if physics is not None:
+        physics_command(physics, out, 2 if quick else orientations, _names(objects), 2 if quick else None)
+        return
     if grasp:
         grasp_bench(out, orientations=30 if quick else 300)
         return
@@ -115,6 +123,21 @@ def bench_command(
         {"settings": settings, "summary": rows, "overhead_scaling": growth, "runs": [asdict(r) for r in runs]},
         indent=1))
     typer.echo(str(out))
+
+
+def physics_command(candidates: str, out: Path, orientations: int, objects: list[str] | None,
+                    rim_count: int | None) -> None:
+    """`quatgrasp bench --physics`: candidates' statuses, epsilon, penetration, slip and steps, printed and saved."""
+    from quatgrasp.bench.physics import physics_bench, print_physics, select_candidates
+    from quatgrasp.sim.bench import machine_info
+
+    report = physics_bench(select_candidates(candidates), orientations, objects, rim_count,
+                           progress=lambda name: typer.echo(f"measured {name}", err=True))
+    report["machine"] = machine_info()
+    print_physics(report)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "physics.json").write_text(json.dumps(report, indent=1))
+    typer.echo(str(out / "physics.json"))
 
 
 def overhead_bench(config: Path, out: Path, repeats: int) -> None:
