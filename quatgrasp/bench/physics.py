@@ -43,12 +43,15 @@ def _disable(flag: int) -> Callable[[mujoco.MjModel], None]:
     return edit
 
 
-def _hand_condim(condim: int, pads_only: bool) -> Callable[[mujoco.MjModel], None]:
-    """Set the condim of the hand's collision geoms (their priority makes it the contact's condim)."""
+def _hand_condim(condim: int, which: str) -> Callable[[mujoco.MjModel], None]:
+    """Set the condim of the hand's collision geoms, `which` of them: "pads" (names ending in _pad), "links"
+    (the others) or "all". Their priority over the object makes it the contact's condim."""
     def edit(model: mujoco.MjModel) -> None:
         for geom in range(model.ngeom):
             name = model.geom(geom).name
-            if name.startswith("hand/") and model.geom_contype[geom] and (not pads_only or name.endswith("_pad")):
+            if not (name.startswith("hand/") and model.geom_contype[geom]):
+                continue
+            if which == "all" or (which == "pads") == name.endswith("_pad"):
                 model.geom_condim[geom] = condim
     return edit
 
@@ -58,9 +61,11 @@ def _hand_condim(condim: int, pads_only: bool) -> Callable[[mujoco.MjModel], Non
 MODEL_EDITS: dict[str, Callable[[mujoco.MjModel], None]] = {
     "islands_off": _disable(mujoco.mjtDisableBit.mjDSBL_ISLAND),
     "multiccd_off": _disable(mujoco.mjtDisableBit.mjDSBL_MULTICCD),
-    "pads_condim4": _hand_condim(4, pads_only=True),
-    "hand_condim4": _hand_condim(4, pads_only=False),
-    "hand_condim6": _hand_condim(6, pads_only=False),
+    "pads_condim4": _hand_condim(4, "pads"),
+    "hand_condim4": _hand_condim(4, "all"),
+    "hand_condim6": _hand_condim(6, "all"),
+    "links_condim3": _hand_condim(3, "links"),
+    "links_condim4": _hand_condim(4, "links"),
 }
 
 
@@ -88,12 +93,21 @@ class Candidate:
 # Each candidate measured against the defaults. `peak_accel = 6 h / T^2` for the smoothstep lift.
 CANDIDATES: dict[str, Candidate] = {c.name: c for c in (
     Candidate("shift_1e-12", "start pose shifted by 1e-12 m", shift=1e-12, noise=True),
+    Candidate("shift_1e-6", "start pose shifted by 1 micrometre", shift=1e-6, noise=True),
     Candidate("islands_off", "MuJoCo's constraint islands off", model=("islands_off",), noise=True),
+    Candidate("hold_50ms", "held 0.05 s at the top of the 10 cm lift (the default before)", sim={"hold_time": 0.05}),
     Candidate("lift_5cm", "lift 5 cm in 0.141 s (same 1.5 g peak), no hold",
               sim={"lift_height": 0.05, "lift_time": 0.141, "hold_time": 0.0}),
+    Candidate("lift_5cm_hold", "lift 5 cm in 0.141 s (same 1.5 g peak), held 0.05 s",
+              sim={"lift_height": 0.05, "lift_time": 0.141, "hold_time": 0.05}),
+    Candidate("lift_5cm_slip5mm", "lift 5 cm in 0.141 s, no hold, slip limit halved to 5 mm",
+              sim={"lift_height": 0.05, "lift_time": 0.141, "hold_time": 0.0, "slip_threshold": 0.005}),
     Candidate("rest_velocity_0.2", "fingers at rest below 0.2 rad/s", sim={"rest_velocity": 0.2}),
     Candidate("pads_condim4", "condim 4 on the rubber pads (torsion, no rolling)", model=("pads_condim4",)),
     Candidate("hand_condim4", "condim 4 on every hand collision geom", model=("hand_condim4",)),
+    Candidate("links_condim3", "condim 3 on the hand's links, the pads keep 6", model=("links_condim3",)),
+    Candidate("links_condim4", "condim 4 on the hand's links, the pads keep 6", model=("links_condim4",)),
+    Candidate("check_every_5", "rest and sanity checks every 5 steps", sim={"check_every": 5}),
     Candidate("close_time_0.4", "closing limit 0.4 s", sim={"close_time": 0.4}),
     Candidate("object_rest_0.05", "object at rest below 0.05 m/s", sim={"object_rest_speed": 0.05}),
     Candidate("multiccd_off", "multi-point convex collision off", model=("multiccd_off",)),
@@ -181,11 +195,13 @@ def _run(sim: GraspSimulator, probe: _Probe, rim: np.ndarray, q: np.ndarray) -> 
 
 
 def measure_object(obj, gripper, base: SimSettings, rim_points: np.ndarray, candidates: Sequence[Candidate],
-                   orientations: int, seed: int = 0, max_draws: int = 50) -> dict[str, list[Outcome]]:
+                   orientations: int, seed: int = 0, max_draws: int = 50,
+                   quaternions: np.ndarray | None = None) -> dict[str, list[Outcome]]:
     """Outcomes of the baseline ("baseline") and each candidate on the same grasps of one object.
 
-    Per rim point, seeded orientations are drawn until `orientations` pass the baseline's initial collision
-    check (at most `max_draws` times as many draws). Every setting evaluates grasp after grasp in turn.
+    Per rim point, seeded orientations (or the given `quaternions`, in order) are taken until `orientations`
+    pass the baseline's initial collision check (at most `max_draws` times as many draws). Every setting
+    evaluates grasp after grasp in turn.
     """
     sims = {"baseline": build_probed(obj, gripper, base)}
     for candidate in candidates:
@@ -195,7 +211,8 @@ def measure_object(obj, gripper, base: SimSettings, rim_points: np.ndarray, cand
     rng = np.random.default_rng(seed)
     for rim in np.asarray(rim_points, dtype=float):
         kept = 0
-        for q in _random_quaternions(rng, orientations * max_draws):
+        stream = _random_quaternions(rng, orientations * max_draws) if quaternions is None else quaternions
+        for q in stream:
             first, result = _run(*sims["baseline"], rim, q)
             if result.status == "collision_initially":
                 continue
@@ -212,7 +229,8 @@ def measure_object(obj, gripper, base: SimSettings, rim_points: np.ndarray, cand
 def compare(baseline: Sequence[Outcome], other: Sequence[Outcome]) -> dict[str, Any]:
     """The figures of one setting against the baseline on the same grasps.
 
-    unchanged: share of grasps whose status is the same; epsilon_*: |epsilon change| over the grasps both
+    unchanged: share of grasps whose status is the same; successes_gained / _lost: grasps that became /
+    stopped being successes (noise flips both ways, a systematic change one way); epsilon_*: |epsilon change| over the grasps both
     score; penetration_mm: deepest over all grasps; slip_median/max: over its successes, slip_change_max: over
     the grasps both hold as successes; steps and CPU as ratios of the sums to the baseline's.
     """
@@ -222,6 +240,8 @@ def compare(baseline: Sequence[Outcome], other: Sequence[Outcome]) -> dict[str, 
     deltas = [abs(b.epsilon - a.epsilon) for a, b in zip(baseline, other) if a.status in SCORED and b.status in SCORED]
     slips = [b.slip for b in other if b.status == "success"]
     slip_changes = [abs(b.slip - a.slip) for a, b in zip(baseline, other) if a.status == b.status == "success"]
+    gained = sum(a.status != "success" and b.status == "success" for a, b in zip(baseline, other))
+    lost = sum(a.status == "success" and b.status != "success" for a, b in zip(baseline, other))
     flips: dict[str, int] = {}
     for a, b in zip(baseline, other):
         if a.status != b.status:
@@ -231,6 +251,8 @@ def compare(baseline: Sequence[Outcome], other: Sequence[Outcome]) -> dict[str, 
         "grasps": len(baseline),
         "unchanged": sum(same) / len(same),
         "successes": sum(b.status == "success" for b in other),
+        "successes_gained": gained,
+        "successes_lost": lost,
         "scored_both": len(deltas),
         "epsilon_median_abs": statistics.median(deltas) if deltas else math.nan,
         "epsilon_max_abs": max(deltas) if deltas else math.nan,
@@ -319,14 +341,15 @@ def print_physics(report: dict[str, Any]) -> None:
     table = Table(title=f"physics against the defaults: {pooled['baseline']['grasps']} grasps, "
                         f"{report['orientations_per_rim_point']} orientations per rim point, every object")
     columns = ("setting", "unchanged", "eps med |d|", "eps max |d|", "penetr. mm", "slip med mm", "slip max mm",
-               "slip max |d| mm", "steps/grasp", "steps", "cpu", "successes")
+               "slip max |d| mm", "steps/grasp", "steps", "cpu", "successes +/-")
     for column in columns:
         table.add_column(column, justify="left" if column == "setting" else "right")
     for label, row in pooled.items():
         table.add_row(label, f"{row['unchanged']:.1%}", f"{row['epsilon_median_abs']:.1e}",
                       f"{row['epsilon_max_abs']:.1e}", f"{row['penetration_mm']:.2f}", f"{row['slip_median_mm']:.2f}",
                       f"{row['slip_max_mm']:.2f}", f"{row['slip_change_max_mm']:.2f}", f"{row['steps_per_grasp']:.0f}",
-                      f"{row['steps_ratio'] - 1:+.1%}", f"{row['cpu_ratio'] - 1:+.1%}", str(row["successes"]))
+                      f"{row['steps_ratio'] - 1:+.1%}", f"{row['cpu_ratio'] - 1:+.1%}",
+                      f"{row['successes']} +{row['successes_gained']}/-{row['successes_lost']}")
     console.print(table)
     by_object = Table(title="statuses unchanged per object (deepest penetration mm)")
     by_object.add_column("setting")
