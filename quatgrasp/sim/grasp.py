@@ -69,7 +69,7 @@ class SimSettings:
     object_rest_speed: float = 0.02  # ... and the object below this (m/s): the close has settled
     lift_height: float = 0.10  # RobWork's lift
     lift_time: float = 0.2  # smooth ramp of the lift (s): peak 1.5 g
-    hold_time: float = 0.05  # held at the top before the slip test (s)
+    hold_time: float = 0.0  # held at the top before the slip test (s); 0: the test ends with the lift
     slip_threshold: float = 0.01  # object motion relative to the hand during lift that still counts as held
     rim_radius: float | None = 0.04  # a success is local when every contact lies this close to the rim point
     # a success is undisturbed when closing moved the object's centre of mass at most this far (m) and tilted
