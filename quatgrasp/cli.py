@@ -5,11 +5,19 @@ Exit codes: 0 success, 1 a verdict failed (e.g. `sweep --fail-under`), 2 bad inp
 
 from __future__ import annotations
 
-import click
-import typer
-from typer.core import TyperGroup
+import os
 
-from quatgrasp.errors import InputError
+# One OpenBLAS thread per process unless the user chose otherwise. The optimisers' matrices are small (a GP
+# of a few hundred points), so a second BLAS thread only idles, spinning on a core a worker needs: one
+# thread cuts the CPU of the example run by 3-4 % with one job and 6-7 % with two, records unchanged. Set
+# before numpy loads; the worker processes a run or a sweep spawns inherit it.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import click  # noqa: E402 - after the BLAS setting, which must precede numpy
+import typer  # noqa: E402
+from typer.core import TyperGroup  # noqa: E402
+
+from quatgrasp.errors import InputError  # noqa: E402
 
 
 class _Commands(TyperGroup):
