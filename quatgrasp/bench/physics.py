@@ -13,9 +13,11 @@ points, gripper preset and sim settings):
 - each mj_step is counted (a CPU-independent cost) and followed by a read of the deepest hand-object
   penetration, so penetration is seen at every step, not only at the simulator's checks.
 
-The noise floor comes from harmless perturbations measured the same way (a 1e-12 m shift of the start
-pose, MuJoCo's constraint islands off): a contact-rich simulation is chaotic, so some statuses flip under
-any change, and a candidate is within the noise when it changes no more than those do.
+The noise floor comes from harmless perturbations measured the same way (a 1 micrometre shift of the
+start pose, MuJoCo's constraint islands off, which only reorders the solver's arithmetic): a contact-rich
+simulation is chaotic, so some statuses flip under any change. A candidate is within the noise when it
+changes no more statuses and epsilons than those do, and its flips go both ways as theirs do (successes
+gained and lost) rather than one way. docs/physics.md has the table and what was adopted.
 """
 
 from __future__ import annotations
