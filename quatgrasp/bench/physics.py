@@ -85,7 +85,8 @@ class Candidate:
     def __post_init__(self) -> None:
         unknown = [edit for edit in self.model if edit not in MODEL_EDITS]
         if unknown:
-            raise InputError(f"candidate '{self.name}': unknown model edit(s) {unknown} (known: {', '.join(MODEL_EDITS)})")
+            raise InputError(f"candidate '{self.name}': unknown model edit(s) {unknown} "
+                             f"(known: {', '.join(MODEL_EDITS)})")
 
     def settings(self, base: SimSettings) -> SimSettings:
         """`base` with this candidate's overrides (SimSettings validates them)."""
@@ -232,9 +233,10 @@ def compare(baseline: Sequence[Outcome], other: Sequence[Outcome]) -> dict[str, 
     """The figures of one setting against the baseline on the same grasps.
 
     unchanged: share of grasps whose status is the same; successes_gained / _lost: grasps that became /
-    stopped being successes (noise flips both ways, a systematic change one way); epsilon_*: |epsilon change| over the grasps both
-    score; penetration_mm: deepest over all grasps; slip_median/max: over its successes, slip_change_max: over
-    the grasps both hold as successes; steps and CPU as ratios of the sums to the baseline's.
+    stopped being successes (noise flips both ways, a systematic change one way); epsilon_*: |epsilon
+    change| over the grasps both score; penetration_mm: deepest over all grasps; slip_median/max: over its
+    successes, slip_change_max: over the grasps both hold as successes; steps and CPU as ratios of the sums
+    to the baseline's.
     """
     if len(baseline) != len(other) or not baseline:
         raise ValueError("compare: both settings need the same, non-empty list of grasps")
