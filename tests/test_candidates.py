@@ -12,9 +12,10 @@ from typer.testing import CliRunner
 
 from quatgrasp.analysis.candidates import objective_band, recommend, select_candidates
 from quatgrasp.cli import app
-from quatgrasp.experiment.log import read_robustness
+from quatgrasp.experiment.log import read_evaluations, read_robustness
 from quatgrasp.geometry.s3 import from_rotation_vector, quat_multiply, random_quaternions, rotation_angle
 from quatgrasp.resources import model_path
+from quatgrasp.sim import rescore_volume
 
 
 def grasp(iteration: int, q, objective: float, status: str = "success", local: bool = True, **extra) -> dict:
@@ -75,6 +76,13 @@ def test_a_run_returns_ranked_candidates_and_studies_the_recommended_one(tmp_pat
     assert candidates[0]["iteration"] == rim["best_iteration"]
     assert all({"quaternion", "best_grasp", "epsilon", "objective", "success_rate", "local_success_rate"} <= set(c)
                for c in candidates)
+    records, _ = read_evaluations(run_dir / "evaluations.mcap")
+    assert all(record["volume"] is None for record in records)  # the search scores epsilon only
+    by_iteration = {record["iteration"]: record for record in records}
+    for candidate in candidates:  # the volume is rescored where it is reported
+        logged = by_iteration[candidate["iteration"]]
+        assert candidate["volume"] == (rescore_volume(logged) if logged["status"] == "success" else None)
+    assert rim["best_volume"] == candidates[0]["volume"]
     (study,) = read_robustness(run_dir / "evaluations.mcap")
     assert study["quaternion"] == candidates[recommended]["quaternion"] and len(study["samples"]) == 4
     assert study["candidates"] == candidates and rim["robustness"]["trials"] == 4

@@ -34,7 +34,8 @@ def box_object(extents=(0.04, 0.04, 0.12), mass=0.2, friction=0.8) -> GraspObjec
 
 @pytest.fixture(scope="module")
 def sdh_box() -> GraspSimulator:
-    return GraspSimulator(box_object(), load_gripper("sdh", "par"))
+    """The SDH over a box, scoring the volume too (a search leaves it to the report)."""
+    return GraspSimulator(box_object(), load_gripper("sdh", "par"), SimSettings(score_volume=True))
 
 
 @pytest.fixture(scope="module")
@@ -301,16 +302,17 @@ def _condim3_jaw(tmp_path: Path) -> Path:
 
 def test_condim_3_contacts_are_point_contacts(tmp_path):
     gripper = load_gripper(_condim3_jaw(tmp_path))
-    soft = GraspSimulator(box_object(), gripper).evaluate((0.0, 0.0, 0.10), PALM_DOWN)
-    point = GraspSimulator(box_object(), gripper, SimSettings(contact_model="point")).evaluate((0.0, 0.0, 0.10),
-                                                                                               PALM_DOWN)
+    soft = GraspSimulator(box_object(), gripper, SimSettings(score_volume=True)).evaluate((0.0, 0.0, 0.10),
+                                                                                          PALM_DOWN)
+    point = GraspSimulator(box_object(), gripper, SimSettings(contact_model="point", score_volume=True)).evaluate(
+        (0.0, 0.0, 0.10), PALM_DOWN)
     assert soft.status == "success" and soft.contacts
     assert all(c.torsion == 0.0 for c in soft.contacts)
     assert soft.epsilon == point.epsilon and soft.volume == point.volume
 
 
 def test_the_volume_can_be_skipped_and_rescored_from_the_log(square):
-    lean = GraspSimulator(box_object(), load_gripper("sdh", "par"), SimSettings(score_volume=False))
+    lean = GraspSimulator(box_object(), load_gripper("sdh", "par"))  # the default: no volume per evaluation
     result = lean.evaluate((0.0, 0.0, 0.10), PALM_DOWN)
     assert result.status == "success" and np.isnan(result.volume)
     assert result.epsilon == square.epsilon
@@ -319,7 +321,8 @@ def test_the_volume_can_be_skipped_and_rescored_from_the_log(square):
     assert rescore_volume(logged) == square.volume > 0.0
     for contact in logged["contacts"]:  # a log from before soft contacts: point contacts
         del contact["torsion"]
-    point = GraspSimulator(box_object(), load_gripper("sdh", "par"), SimSettings(contact_model="point"))
+    point = GraspSimulator(box_object(), load_gripper("sdh", "par"),
+                           SimSettings(contact_model="point", score_volume=True))
     assert rescore_volume(logged) == point.evaluate((0.0, 0.0, 0.10), PALM_DOWN).volume
     assert rescore_volume({**logged, "contacts": []}) == 0.0
 

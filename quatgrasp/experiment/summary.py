@@ -67,6 +67,18 @@ def robustness_summary(record: dict[str, Any] | None) -> dict[str, Any] | None:
             if key not in ("samples", "rim_index", "rim_point", "candidates", "recommended")}
 
 
+def reported_volume(record: dict[str, Any]) -> float | None:
+    """The GWS volume of a success as reported: the logged one, or rescored from its logged contacts when
+    the search did not score it (`sim.score_volume` off); None for other statuses."""
+    if record["status"] != "success":
+        return None
+    if record.get("volume") is not None:
+        return float(record["volume"])
+    from quatgrasp.sim import rescore_volume
+
+    return float(rescore_volume(record))
+
+
 def studied_iteration(record: dict[str, Any]) -> int | None:
     """The evaluation a robustness record's candidates start from: the best grasp it was made for."""
     candidates = record.get("candidates")
@@ -94,6 +106,7 @@ def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequenc
         "best_quaternion": best["quaternion"] if best else None,
         "best_objective": best["objective"] if best else None,
         "best_epsilon": best["epsilon"] if best else None,
+        "best_volume": reported_volume(best) if best else None,
         "status": best["status"] if best else None,
         "best_iteration": best["iteration"] if best else None,
         "evaluations": len(ordered) - screened,

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from quatgrasp.errors import InputError
-from quatgrasp.experiment.summary import GRASP_KEYS
+from quatgrasp.experiment.summary import GRASP_KEYS, reported_volume
 from quatgrasp.geometry.s3 import to_hyperspherical
 
 
@@ -204,7 +204,8 @@ def robustness_settings(config: dict[str, Any]) -> dict[str, Any] | None:
 def candidate_entry(record: dict[str, Any], ranking: dict[str, Any]) -> dict[str, Any]:
     """A candidate as logged and summarised: which evaluation, its pose and score, its perturbed trials."""
     return {"iteration": record["iteration"], "quaternion": record["quaternion"],
-            "objective": record["objective"], "epsilon": record["epsilon"], "status": record["status"],
+            "objective": record["objective"], "epsilon": record["epsilon"], "volume": reported_volume(record),
+            "status": record["status"],
             "best_grasp": {key: record.get(key) for key in GRASP_KEYS}, "trials": ranking["trials"],
             "success_rate": ranking["success_rate"], "local_success_rate": ranking["local_success_rate"]}
 

@@ -89,9 +89,9 @@ class SimSettings:
     # How the GWS scores contacts: "soft" gives each contact the torsional friction MuJoCo's own contact has
     # (friction[2] for condim >= 4, 0 for condim 3), "point" scores point contacts with friction only.
     contact_model: str = "soft"
-    # GWS volume of each success (a second hull); false leaves it NaN, to be rescored where it is reported
-    # (`rescore_volume` of the logged record).
-    score_volume: bool = True
+    # GWS volume of each success (a second, full hull). Off by default: a search needs only epsilon, and the
+    # volume is rescored where it is reported (the best grasp and the candidates, `rescore_volume`).
+    score_volume: bool = False
 
     def __post_init__(self) -> None:
         positive = ("timestep", "approach_step", "close_time", "lift_time", "slip_threshold", "impratio",
