@@ -34,7 +34,9 @@ import mujoco
 import numpy as np
 
 from quatgrasp.errors import InputError
-from quatgrasp.sim.grasp import GraspResult, GraspSimulator, SimSettings
+from quatgrasp.sim.grasp import GraspSimulator
+from quatgrasp.sim.result import GraspResult
+from quatgrasp.sim.settings import SimSettings
 
 SCORED = ("success", "object_slipped", "object_dropped")  # statuses that carry an epsilon
 

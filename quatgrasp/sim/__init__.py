@@ -1,7 +1,12 @@
-"""Grasp simulation: the gripper contract, the MuJoCo scene and one grasp evaluated as a GraspResult."""
+"""Grasp simulation: the gripper contract, the MuJoCo scene and one grasp evaluated as a GraspResult.
 
-from quatgrasp.sim.grasp import (CONTACT_MODELS, STATUSES, Contact, GraspResult, GraspSimulator, Precheck,
-                                 SimSettings, objective_for, rescore_volume)
+Modules by job: settings (SimSettings), result (GraspResult and its log form), objective (the score's
+formula and bands), grasp (GraspSimulator: the episode), gripper and scene (the model)."""
+
+from quatgrasp.sim.grasp import GraspSimulator
+from quatgrasp.sim.objective import objective_for
+from quatgrasp.sim.result import STATUSES, Contact, GraspResult, Precheck, rescore_volume
+from quatgrasp.sim.settings import CONTACT_MODELS, SimSettings
 from quatgrasp.sim.gripper import BUNDLED_GRIPPERS, Gripper, load_gripper
 from quatgrasp.sim.scene import HAND_COLLISION_GROUP, HAND_VISUAL_GROUP, OBJECT_GROUP, TABLE_GROUP
 

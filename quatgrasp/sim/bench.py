@@ -12,7 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from quatgrasp.geometry.s3 import random_quaternions
-from quatgrasp.sim.grasp import STATUSES, GraspSimulator, SimSettings
+from quatgrasp.sim.grasp import GraspSimulator
+from quatgrasp.sim.result import STATUSES
+from quatgrasp.sim.settings import SimSettings
 from quatgrasp.sim.gripper import Gripper, load_gripper
 
 

@@ -1,26 +1,13 @@
 """One grasp, simulated and scored: `GraspSimulator.evaluate(rim_point, q) -> GraspResult`.
 
-The episode follows RobWork's GraspTaskSimulator (docs/design.md, "One grasp"): place the open hand with its TCP at
-the rim point and flange orientation q (object frame, w-first), check the approach for collisions, close
-the preset on one command, settle, collect the hand-object contacts, score their wrench space, lift
-0.10 m and classify. The hand is a free body, gravity-compensated and welded to a mocap target, so it
+The episode follows RobWork's GraspTaskSimulator (docs/design.md, "One grasp"): place the open hand with
+its TCP at the rim point and flange orientation q (object frame, w-first), check the approach for
+collisions, close the preset on one command, settle, collect the hand-object contacts, score their wrench
+space, lift 0.10 m and classify. The hand is a free body, gravity-compensated and welded to a mocap target, so it
 collides with the table and friction can carry the object.
 
-Objective (what the optimisers maximise; finite for every orientation, bands ordered by status):
-
-    success, local and undisturbed             3 + g(eps)
-    success, undisturbed, not local            2.5 + g(eps) / 2   (e.g. the hand wraps the whole bowl)
-    success, disturbed                         2 + g(eps) / 2     (closing moved the object more than
-                                               `max_object_shift` or tilted it more than `max_object_tilt`
-                                               from where it stood: the grasp yanked it off its place)
-    object_slipped                             1 + g(eps)
-    object_dropped                             0 + g(eps)
-    object_missed                             -1 - tanh(d / 5 cm)      d: closest hand-object distance
-    collision_initially                       -2 - tanh(p / 5 mm)      p: deepest initial penetration
-    simulation_failure                        -3.5   (below every graded band, which ends at -3)
-
-with g(eps) = (1 + tanh(eps / 0.1)) / 2 in (0, 1): eps is the signed GWS epsilon of the contacts after
-closing (negative = distance to force closure), so every band has a slope.
+Each result is scored by `quatgrasp.sim.objective` (bands ordered by status, finite for every orientation);
+the episode's state passes between its phases as one typed `EpisodeState`.
 """
 
 from __future__ import annotations
@@ -28,8 +15,7 @@ from __future__ import annotations
 import copy
 import math
 import time
-from dataclasses import dataclass, field, fields
-from typing import Any, Mapping
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -39,185 +25,18 @@ from quatgrasp.errors import InputError
 from quatgrasp.quality import epsilon as gws_epsilon
 from quatgrasp.quality import epsilon_and_volume as gws_epsilon_and_volume
 from quatgrasp.quality import merge_contacts
-from quatgrasp.quality import volume as gws_volume
 from quatgrasp.sim.gripper import Gripper
 from quatgrasp.sim.objective import objective_for
-from quatgrasp.sim.scene import SceneIndex, build_scene
+from quatgrasp.sim.result import Contact, GraspResult, Precheck
+from quatgrasp.sim.scene import build_scene
+from quatgrasp.sim.settings import SimSettings
 
-STATUSES = ("success", "collision_initially", "object_missed", "object_slipped", "object_dropped",
-            "simulation_failure")
 STAGES = ("initial", "closed", "lifted")
-CONTACT_MODELS = ("soft", "point")
 
 # MuJoCo warnings that mean the state is not physical; an index array into data.warning.number (cheap to check)
 _FAILURE_WARNING_IDS = np.array([int(w) for w in (
     mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC,
     mujoco.mjtWarning.mjWARN_CONTACTFULL, mujoco.mjtWarning.mjWARN_CNSTRFULL)])
-
-
-@dataclass(frozen=True)
-class SimSettings:
-    """Physics and protocol of one grasp episode (SI units: metres, seconds, radians)."""
-
-    timestep: float = 0.002  # 4 ms doubles penetration past a 3 mm wall (docs/design.md)
-    approach: float = 0.0  # retreat along the palm normal checked for collisions; 0 = the paper's fixed pose
-    approach_step: float = 0.005  # spacing of the collision checks along the approach
-    collision_tolerance: float = 1e-4  # initial penetration tolerated (m)
-    close_time: float = 0.8  # limit for closing and settling (s)
-    min_close_time: float = 0.06  # before the rest test may end the close
-    rest_velocity: float = 0.1  # finger joints below this (rad/s or m/s) ...
-    object_rest_speed: float = 0.02  # ... and the object below this (m/s): the close has settled
-    lift_height: float = 0.10  # RobWork's lift
-    lift_time: float = 0.2  # smooth ramp of the lift (s): peak 1.5 g
-    hold_time: float = 0.0  # held at the top before the slip test (s); 0: the test ends with the lift
-    slip_threshold: float = 0.01  # object motion relative to the hand during lift that still counts as held
-    rim_radius: float | None = 0.04  # a success is local when every contact lies this close to the rim point
-    # a success is undisturbed when closing moved the object's centre of mass at most this far (m) and tilted
-    # its up axis at most this much (rad, 15 deg) from its rest pose; disturbed successes rank one band lower
-    max_object_shift: float = 0.02
-    max_object_tilt: float = 0.26
-    cone_edges: int = 8
-    contact_merge_tol: float = 0.005  # contacts closer than this (same side) merged before the hull (m)
-    impratio: float = 10.0
-    weld_timeconst: float = 0.01  # stiffness of the hand-to-target weld (s)
-    far_distance: float = 1.0  # object further than this from its start: simulation_failure
-    check_every: int = 10  # steps between rest / sanity checks
-    # Replay the fingers' free closing (recorded once: a gravity-compensated hand closes the same way in every
-    # orientation) up to the last check where no hand geom is within a safe margin of the object or the
-    # table, and simulate from there. False simulates every step from the open pose.
-    replay_free_close: bool = True
-    # How the GWS scores contacts: "soft" gives each contact the torsional friction MuJoCo's own contact has
-    # (friction[2] for condim >= 4, 0 for condim 3), "point" scores point contacts with friction only.
-    contact_model: str = "soft"
-    # GWS volume of each success (a second, full hull). Off by default: a search needs only epsilon, and the
-    # volume is rescored where it is reported (the best grasp and the candidates, `rescore_volume`).
-    score_volume: bool = False
-
-    def __post_init__(self) -> None:
-        positive = ("timestep", "approach_step", "close_time", "lift_time", "slip_threshold", "impratio",
-                    "weld_timeconst", "far_distance", "max_object_shift", "max_object_tilt")
-        for name in positive:
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
-                raise InputError(f"sim.{name}: must be a finite number > 0, got {value!r}")
-        for name in ("approach", "collision_tolerance", "min_close_time", "rest_velocity", "object_rest_speed",
-                     "lift_height",
-                     "hold_time", "contact_merge_tol"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
-                raise InputError(f"sim.{name}: must be a finite number >= 0, got {value!r}")
-        radius = self.rim_radius
-        if radius is not None and not (isinstance(radius, (int, float)) and np.isfinite(radius) and radius > 0):
-            raise InputError(f"sim.rim_radius: must be > 0 or null, got {self.rim_radius!r}")
-        if not (isinstance(self.cone_edges, int) and self.cone_edges >= 3):
-            raise InputError(f"sim.cone_edges: must be an integer >= 3, got {self.cone_edges!r}")
-        if not (isinstance(self.check_every, int) and self.check_every >= 1):
-            raise InputError(f"sim.check_every: must be an integer >= 1, got {self.check_every!r}")
-        if not isinstance(self.replay_free_close, bool):
-            raise InputError(f"sim.replay_free_close: must be true or false, got {self.replay_free_close!r}")
-        if self.contact_model not in CONTACT_MODELS:
-            raise InputError(f"sim.contact_model: must be one of {', '.join(CONTACT_MODELS)}, "
-                             f"got {self.contact_model!r}")
-        if not isinstance(self.score_volume, bool):
-            raise InputError(f"sim.score_volume: must be true or false, got {self.score_volume!r}")
-
-
-@dataclass(frozen=True)
-class Precheck:
-    """Whether the open hand is free at a pose, its deepest penetration (m), and the `collision_initially`
-    result of a blocked pose (None when free)."""
-
-    free: bool
-    penetration: float
-    result: GraspResult | None = None
-
-
-@dataclass(frozen=True)
-class Contact:
-    """A hand-object contact in the object frame: point, unit normal into the object, friction mu and the
-    torsional friction (m) the GWS scored it with (0 for a point contact)."""
-
-    point: np.ndarray
-    normal: np.ndarray
-    mu: float
-    torsion: float = 0.0
-
-
-@dataclass
-class GraspResult:
-    """Outcome of one simulated grasp. Poses are in the object frame; `object_pos/quat` after closing."""
-
-    status: str
-    objective: float
-    epsilon: float
-    volume: float  # GWS hull volume, computed for successes only (NaN otherwise, or with score_volume off)
-    contacts: list[Contact]
-    center: np.ndarray
-    torque_scale: float
-    cone_edges: int
-    flange_pos: np.ndarray
-    flange_quat: np.ndarray
-    tcp: np.ndarray
-    finger_joints: dict[str, float]
-    object_pos: np.ndarray
-    object_quat: np.ndarray
-    steps: int
-    wall_time_s: float
-    penetration: float = 0.0  # deepest initial hand-object/table penetration (m)
-    miss_distance: float = 0.0  # closest hand-object distance after closing on air (m)
-    slip: float = 0.0  # object motion relative to the hand during the lift (m)
-    rim_distance: float = float("nan")  # farthest contact from the rim point (m)
-    rim_local: bool = False
-    close_steps: int = 0  # steps spent closing and settling
-    replayed_steps: int = 0  # of those, free-closing steps replayed from the recording instead of simulated
-    object_shift: float = 0.0  # centre-of-mass displacement of the object from its rest pose when closed (m)
-    object_tilt: float = 0.0  # angle between the object's up axis at rest and when closed (rad)
-    disturbed: bool = False  # object_shift or object_tilt beyond SimSettings' max_object_shift / max_object_tilt
-    message: str = ""
-    timings: dict[str, float] = field(default_factory=dict)  # precheck_s, step_s, hull_s
-
-    def to_dict(self) -> dict:
-        """JSON-ready: arrays to lists, contacts to dicts, non-finite floats to None."""
-        out = {name: _plain(getattr(self, name)) for name in _RESULT_FIELDS}
-        out["contacts"] = [{name: _plain(getattr(c, name)) for name in _CONTACT_FIELDS} for c in self.contacts]
-        return out
-
-
-def _plain(value):
-    """A JSON-ready copy of `value`: arrays to lists, numpy scalars to Python ones, non-finite floats to None."""
-    if isinstance(value, np.ndarray):
-        if value.ndim == 1 and value.dtype.kind == "f":  # the common case (poses, points), without recursing
-            return [v if math.isfinite(v) else None for v in value.tolist()]
-        return [_plain(v) for v in value.tolist()]
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_plain(v) for v in value]
-    return value
-
-
-_RESULT_FIELDS = tuple(f.name for f in fields(GraspResult) if f.name != "contacts")
-_CONTACT_FIELDS = tuple(f.name for f in fields(Contact))
-
-
-def rescore_volume(record: Mapping[str, Any]) -> float:
-    """GWS volume of a logged evaluation (`GraspResult.to_dict()`, as the MCAP log stores it) from its logged
-    contacts, centre, torque scale and cone edges: the value the simulator reports for a success with
-    `score_volume` on, bit for bit, for a record logged with it off. A contact without `torsion` (a log from
-    before soft contacts) is a point contact; a record without contacts has volume 0.0."""
-    contacts = record["contacts"]
-    if not contacts:
-        return 0.0
-    points = np.array([c["point"] for c in contacts], dtype=float)
-    normals = np.array([c["normal"] for c in contacts], dtype=float)
-    mu = np.array([c["mu"] for c in contacts], dtype=float)
-    torsion = np.array([c.get("torsion", 0.0) for c in contacts], dtype=float)
-    return gws_volume(points, normals, mu, np.asarray(record["center"], dtype=float), float(record["torque_scale"]),
-                      int(record["cone_edges"]), torsion)
 
 
 def _quat_to_mat(q: np.ndarray) -> np.ndarray:
@@ -268,6 +87,30 @@ def checked_pose(rim_point: ArrayLike, q: ArrayLike) -> tuple[np.ndarray, np.nda
     if quat.shape != (4,) or not np.all(np.isfinite(quat)) or np.linalg.norm(quat) < 1e-12:
         raise InputError(f"q: expected 4 finite numbers (w, x, y, z), not all zero, got {q!r}")
     return rim, quat / np.linalg.norm(quat)
+
+
+@dataclass
+class EpisodeState:
+    """What an episode learns as it goes, passed between its phases and read into the GraspResult."""
+
+    penetration: float = 0.0
+    miss_distance: float = 0.0
+    slip: float = 0.0
+    epsilon: float = 0.0
+    volume: float = float("nan")
+    rim_distance: float = float("nan")
+    rim_local: bool = False
+    message: str = ""
+    object_shift: float = 0.0
+    object_tilt: float = 0.0
+    disturbed: bool = False
+    # merged contacts: points, inward normals, friction, torsion
+    contacts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] = field(
+        default_factory=lambda: (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0)))
+    close_steps: int = 0
+    replayed_steps: int = 0
+    fingers: np.ndarray | None = None  # finger joints when closed (None: read them where the episode ended)
+    object_pose: np.ndarray | None = None  # object pose when closed (None: its rest pose)
 
 
 class GraspSimulator:
@@ -584,10 +427,7 @@ class GraspSimulator:
         settings, model, data, idx = self.settings, self.model, self.data, self.index
         rim, quat, flange = self._pose(rim_point, q)
         timing = {"precheck_s": 0.0, "step_s": 0.0, "hull_s": 0.0, "replay_s": 0.0}
-        state: dict = {"penetration": 0.0, "miss_distance": 0.0, "slip": 0.0, "epsilon": 0.0, "volume": float("nan"),
-                       "rim_distance": float("nan"), "rim_local": False, "message": "",
-                       "object_shift": 0.0, "object_tilt": 0.0, "disturbed": False,
-                       "contacts": (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0))}
+        state = EpisodeState()
         captured: list[mujoco.MjData] = []
 
         def snapshot(stage: str) -> None:
@@ -607,41 +447,41 @@ class GraspSimulator:
             count = int(np.ceil(settings.approach / settings.approach_step))
             for back in np.linspace(settings.approach, 0.0, count, endpoint=False):
                 self._place_hand(pos_w - back * normal_w, quat_w)
-                state["penetration"] = max(state["penetration"], self._penetration())
-                if state["penetration"] > settings.collision_tolerance:
+                state.penetration = max(state.penetration, self._penetration())
+                if state.penetration > settings.collision_tolerance:
                     break
         self._place_hand(pos_w, quat_w)
-        if state["penetration"] <= settings.collision_tolerance:
-            state["penetration"] = max(state["penetration"], self._penetration())
+        if state.penetration <= settings.collision_tolerance:
+            state.penetration = max(state.penetration, self._penetration())
         timing["precheck_s"] = time.perf_counter() - tic_pre
         snapshot("initial")
-        if state["penetration"] > settings.collision_tolerance:
+        if state.penetration > settings.collision_tolerance:
             status = "collision_initially"
         elif precheck_only:
-            return None, state["penetration"]
+            return None, state.penetration
 
         try:
             if status is None:
                 status = self._close_and_lift(start, rim, state, timing, snapshot)
         except _Unstable as err:
-            status, state["message"] = "simulation_failure", str(err)
+            status, state.message = "simulation_failure", str(err)
         except mujoco.FatalError as err:
-            status, state["message"] = "simulation_failure", f"MuJoCo error: {err}"
+            status, state.message = "simulation_failure", f"MuJoCo error: {err}"
         if status in ("success", "object_slipped", "object_dropped"):
             self._score(status, state, timing)
         if capture is not None and not captured:
             captured.append(copy.copy(data))
 
-        points, normals, mu, torsion = state["contacts"]
-        objective = objective_for(status, state["epsilon"], state["rim_local"], state["penetration"],
-                                  state["miss_distance"], state["disturbed"])
+        points, normals, mu, torsion = state.contacts
+        objective = objective_for(status, state.epsilon, state.rim_local, state.penetration,
+                                  state.miss_distance, state.disturbed)
         finger = data.qpos[idx.finger_qpos]
-        obj_pose = state.get("object_pose", self._object_rest)
+        obj_pose = state.object_pose if state.object_pose is not None else self._object_rest
         result = GraspResult(
             status=status,
             objective=float(objective),
-            epsilon=float(state["epsilon"]),
-            volume=float(state["volume"]),
+            epsilon=float(state.epsilon),
+            volume=float(state.volume),
             contacts=[Contact(point=p, normal=n, mu=float(m), torsion=float(t))
                       for p, n, m, t in zip(points, normals, mu, torsion)],
             center=self._center.copy(),
@@ -650,29 +490,29 @@ class GraspSimulator:
             flange_pos=flange,
             flange_quat=quat,
             tcp=rim,
-            finger_joints={name: float(v) for name, v in zip(idx.finger_joint_names, state.get("fingers", finger))},
+            finger_joints={name: float(v) for name, v in zip(idx.finger_joint_names, state.fingers if state.fingers is not None else finger)},
             object_pos=np.asarray(obj_pose[:3], dtype=float).copy(),
             object_quat=np.asarray(obj_pose[3:], dtype=float).copy(),
             steps=int(round(data.time / model.opt.timestep)),
             wall_time_s=time.perf_counter() - tic,
-            penetration=state["penetration"],
-            miss_distance=state["miss_distance"],
-            slip=state["slip"],
-            rim_distance=state["rim_distance"],
-            rim_local=state["rim_local"],
-            close_steps=state.get("close_steps", 0),
-            replayed_steps=state.get("replayed_steps", 0),
-            object_shift=state["object_shift"],
-            object_tilt=state["object_tilt"],
-            disturbed=state["disturbed"],
-            message=state["message"],
+            penetration=state.penetration,
+            miss_distance=state.miss_distance,
+            slip=state.slip,
+            rim_distance=state.rim_distance,
+            rim_local=state.rim_local,
+            close_steps=state.close_steps,
+            replayed_steps=state.replayed_steps,
+            object_shift=state.object_shift,
+            object_tilt=state.object_tilt,
+            disturbed=state.disturbed,
+            message=state.message,
             timings=timing,
         )
         if precheck_only:
-            return result, state["penetration"]
+            return result, state.penetration
         return result, (captured[0] if captured else None)
 
-    def _close_and_lift(self, start: np.ndarray, rim: np.ndarray, state: dict, timing: dict[str, float],
+    def _close_and_lift(self, start: np.ndarray, rim: np.ndarray, state: EpisodeState, timing: dict[str, float],
                         snapshot) -> str:
         """Close on one command, settle, score, lift and classify; fills `state`."""
         settings, model, data, idx = self.settings, self.model, self.data, self.index
@@ -683,12 +523,12 @@ class GraspSimulator:
         done = 0
         if settings.replay_free_close and self._free_close is not None:
             done, untouched = self._replay_free_close(timing)
-            state["replayed_steps"] = done
+            state.replayed_steps = done
             if untouched:  # the fingers closed to rest without coming near the object or the table
-                state["close_steps"] = done
+                state.close_steps = done
                 snapshot("closed")
-                state["fingers"] = data.qpos[idx.finger_qpos].copy()
-                state["miss_distance"] = self._miss_distance()
+                state.fingers = data.qpos[idx.finger_qpos].copy()
+                state.miss_distance = self._miss_distance()
                 return "object_missed"
         while done < close_steps:
             self._step(chunk, timing)
@@ -702,25 +542,25 @@ class GraspSimulator:
                 settled = object_speed < settings.object_rest_speed or not self._touches(self._hand_object_pairs)
                 if finger_speed < settings.rest_velocity and settled:
                     break
-        state["close_steps"] = done
+        state.close_steps = done
         snapshot("closed")
-        state["fingers"] = data.qpos[idx.finger_qpos].copy()
-        state["object_pose"] = data.qpos[idx.object_qpos:idx.object_qpos + 7].copy()
-        state["object_shift"], state["object_tilt"] = self._disturbance(state["object_pose"])
-        state["disturbed"] = (state["object_shift"] > settings.max_object_shift
-                              or state["object_tilt"] > settings.max_object_tilt)
+        state.fingers = data.qpos[idx.finger_qpos].copy()
+        state.object_pose = data.qpos[idx.object_qpos:idx.object_qpos + 7].copy()
+        state.object_shift, state.object_tilt = self._disturbance(state.object_pose)
+        state.disturbed = (state.object_shift > settings.max_object_shift
+                              or state.object_tilt > settings.max_object_tilt)
 
         points, normals, mu, torsion = self._object_contacts()
         if len(points) == 0:
-            state["miss_distance"] = self._miss_distance()
+            state.miss_distance = self._miss_distance()
             return "object_missed"
         tic = time.perf_counter()
-        state["contacts"] = merge_contacts(points, normals, mu, settings.contact_merge_tol, torsion=torsion)
-        points = state["contacts"][0]
+        state.contacts = merge_contacts(points, normals, mu, settings.contact_merge_tol, torsion=torsion)
+        points = state.contacts[0]
         timing["hull_s"] = time.perf_counter() - tic
         # rim locality in the object's rest frame: where on the object the fingers closed
-        state["rim_distance"] = float(np.linalg.norm(points - rim, axis=1).max())
-        state["rim_local"] = settings.rim_radius is None or state["rim_distance"] <= settings.rim_radius
+        state.rim_distance = float(np.linalg.norm(points - rim, axis=1).max())
+        state.rim_local = settings.rim_radius is None or state.rim_distance <= settings.rim_radius
 
         relative_before = self._object_in_hand()
         lift_start = data.mocap_pos[idx.target_mocap].copy()
@@ -744,22 +584,22 @@ class GraspSimulator:
         mujoco.mj_forward(model, data)  # contacts of the final state
         if not self._touches(self._hand_object_pairs):
             return "object_dropped"
-        state["slip"] = float(np.linalg.norm(self._object_in_hand() - relative_before))
-        if state["slip"] > settings.slip_threshold:
+        state.slip = float(np.linalg.norm(self._object_in_hand() - relative_before))
+        if state.slip > settings.slip_threshold:
             return "object_slipped"
         return "success"
 
-    def _score(self, status: str, state: dict, timing: dict[str, float]) -> None:
+    def _score(self, status: str, state: EpisodeState, timing: dict[str, float]) -> None:
         """GWS epsilon of the closed grasp's contacts, and its volume for a success (unless `score_volume`
         is off), once the status is known: the volume needs qhull's full hull, epsilon only the facets
         nearest the origin (or a least-squares distance when the origin is outside)."""
         tic = time.perf_counter()
-        points, normals, mu, torsion = state["contacts"]
+        points, normals, mu, torsion = state.contacts
         args = (points, normals, mu, self._center, self._torque_scale, self.settings.cone_edges, torsion)
         if status == "success" and self.settings.score_volume:
-            state["epsilon"], state["volume"] = gws_epsilon_and_volume(*args)
+            state.epsilon, state.volume = gws_epsilon_and_volume(*args)
         else:
-            state["epsilon"] = gws_epsilon(*args)
+            state.epsilon = gws_epsilon(*args)
         timing["hull_s"] += time.perf_counter() - tic
 
     def _disturbance(self, pose: np.ndarray) -> tuple[float, float]:
