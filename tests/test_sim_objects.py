@@ -31,17 +31,20 @@ def test_random_search_grasps_a_goblet_lip():
 
 # A physical limit, measured and documented in docs/pans.md: with the SDH's PAR preset a pan's weight
 # twists a two-pad pinch 20-30x harder than a goblet's, most orientations hit the table, and successful
-# orientations are 0.02-3 % of SO(3) at a pan's lip, so 300 random draws find epsilon > 0 at only
-# 1 / 1 / 3 of 5 points (pan_large / pan_medium / pan_small). Strict: a pan that passes is news.
+# orientations are 0.02-3 % of SO(3) at a pan's lip. With soft-finger scoring (the pads' torsion counted,
+# as MuJoCo's condim-6 pads hold it) 300 random draws find epsilon > 0 at 1 / 2 / 4+ of 5 points
+# (pan_large / pan_medium / pan_small): pan_small passes, the two larger pans do not. Strict: a pan
+# that passes is news.
 PAN_LIMIT = pytest.mark.xfail(
     strict=True,
-    reason="physical limit: random search finds epsilon > 0 at 1 / 1 / 3 of 5 pan points "
-           "(large / medium / small) within 300 orientations; see docs/pans.md",
+    reason="physical limit: random search finds epsilon > 0 at 1 / 2 of 5 pan points (large / medium) "
+           "within 300 orientations; see docs/pans.md",
 )
+LIMITED_PANS = ("pan_large", "pan_medium")
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [pytest.param(n, marks=PAN_LIMIT) if n.startswith("pan") else n
+@pytest.mark.parametrize("name", [pytest.param(n, marks=PAN_LIMIT) if n in LIMITED_PANS else n
                                   for n in bundled_names() if n.startswith(("goblet", "pan"))])
 def test_random_search_grasps_four_of_five_rim_points(name):
     """Within 300 random orientations, success with epsilon > 0 on at least 4 of 5 rim points.
