@@ -13,7 +13,8 @@ from typer.testing import CliRunner
 from quatgrasp.analysis.candidates import objective_band, recommend, select_candidates
 from quatgrasp.cli import app
 from quatgrasp.experiment.log import read_evaluations, read_robustness
-from quatgrasp.geometry.s3 import from_rotation_vector, quat_multiply, random_quaternions, rotation_angle
+from quatgrasp.geometry.s3 import quat_multiply, random_quaternions, rotation_angle
+from quatgrasp.geometry.so3 import rotation_vector_quaternions
 from quatgrasp.resources import model_path
 from quatgrasp.sim import rescore_volume
 
@@ -25,9 +26,9 @@ def grasp(iteration: int, q, objective: float, status: str = "success", local: b
 
 def test_candidates_come_from_the_best_band_in_objective_order_and_are_distinct():
     base = np.array([1.0, 0.0, 0.0, 0.0])
-    near = quat_multiply(from_rotation_vector(np.array([0.0, 0.0, np.deg2rad(5.0)])), base)
-    far = quat_multiply(from_rotation_vector(np.array([0.0, np.deg2rad(40.0), 0.0])), base)
-    farther = quat_multiply(from_rotation_vector(np.array([np.deg2rad(80.0), 0.0, 0.0])), base)
+    near = quat_multiply(rotation_vector_quaternions(np.array([0.0, 0.0, np.deg2rad(5.0)])), base)
+    far = quat_multiply(rotation_vector_quaternions(np.array([0.0, np.deg2rad(40.0), 0.0])), base)
+    farther = quat_multiply(rotation_vector_quaternions(np.array([np.deg2rad(80.0), 0.0, 0.0])), base)
     records = [grasp(1, base, 3.6), grasp(2, near, 3.7), grasp(3, far, 3.55), grasp(4, farther, 2.9, local=False),
                grasp(5, farther, 3.5, screened=True), grasp(6, farther, 3.52)]
     chosen = select_candidates(records, count=5, separation_deg=15.0)

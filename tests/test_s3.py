@@ -9,6 +9,7 @@ from hypothesis.extra.numpy import arrays
 from quatgrasp.geometry.s3 import (
     canonicalize,
     from_hyperspherical,
+    from_uniform_cube,
     matrix_to_quat,
     quat_conjugate,
     quat_multiply,
@@ -141,3 +142,16 @@ def test_random_quaternions_are_uniform_rotations():
     np.testing.assert_allclose(z.mean(axis=0), 0.0, atol=0.02)
     np.testing.assert_allclose((z**2).mean(axis=0), 1 / 3, atol=0.02)
     np.testing.assert_array_equal(random_quaternions(5, 3), random_quaternions(5, 3))
+
+
+@given(st.lists(st.floats(0.0, 1.0), min_size=3, max_size=3))
+def test_the_uniform_cube_maps_to_unit_quaternions(u):
+    q = from_uniform_cube(np.array(u))
+    assert q.shape == (4,) and abs(np.linalg.norm(q) - 1.0) < 1e-12
+
+
+def test_uniform_points_of_the_cube_are_uniform_rotations():
+    # Haar measure on S^3: E[q q^T] = I / 4, and w has density (2 / pi) sqrt(1 - w^2), so E|w| = 4 / (3 pi)
+    q = from_uniform_cube(np.random.default_rng(7).random((40_000, 3)))
+    np.testing.assert_allclose(q.T @ q / len(q), np.eye(4) / 4, atol=0.006)
+    assert abs(np.abs(q[:, 0]).mean() - 4 / (3 * np.pi)) < 0.005

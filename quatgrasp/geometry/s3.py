@@ -158,19 +158,6 @@ def rotate_vectors(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     return v + 2.0 * w * uv + 2.0 * np.cross(u, uv)
 
 
-def from_rotation_vector(v: np.ndarray) -> np.ndarray:
-    """Rotation vectors v (..., 3) (axis times angle, radians) -> unit quaternions exp(v / 2) (..., 4).
-
-    Uses sin(a/2)/a as its series near a = 0, so tiny rotations keep full precision.
-    """
-    v = _as_float(v)
-    angle = np.linalg.norm(v, axis=-1, keepdims=True)
-    half = 0.5 * angle
-    small = angle < 1e-6
-    scale = np.where(small, 0.5 - angle**2 / 48.0, np.sin(half) / np.where(small, 1.0, angle))
-    return np.concatenate([np.cos(half), scale * v], axis=-1)
-
-
 def from_uniform_cube(u: np.ndarray) -> np.ndarray:
     """Points of the unit cube u (..., 3) -> unit quaternions (..., 4), mapping uniform u to uniform rotations.
 

@@ -56,8 +56,3 @@ def covering_radius_bound(n: int) -> float:
     for _ in range(50):
         radius -= (radius - np.sin(radius) - target) / max(1.0 - np.cos(radius), 1e-12)
     return float(radius)
-
-
-def axis_angle_quaternions(axes: np.ndarray, angle: float) -> np.ndarray:
-    """Rotations by `angle` about each unit axis (k, 3), as quaternions (k, 4)."""
-    return np.concatenate([np.full((len(axes), 1), np.cos(angle / 2.0)), np.sin(angle / 2.0) * axes], axis=1)

@@ -9,7 +9,7 @@ is deterministic for a given seed and batch size; for the tree methods the seed 
 from __future__ import annotations
 
 # importing the method modules registers them
-from quatgrasp.optim import bamsoo, direct, peers, random_search, soo  # noqa: F401
+from quatgrasp.optim import bamsoo, direct, peers, random_search, soo  # noqa: F401  (registers them)
 from quatgrasp.optim.optimizer import Optimizer, create_optimizer, maximize
 from quatgrasp.optim.registry import METHODS, MethodSpec, OptionError, build_options, check_budget, \
     default_options, method_spec

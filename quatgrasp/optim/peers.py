@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quatgrasp.geometry.s3 import canonicalize, from_rotation_vector, from_uniform_cube, quat_multiply, \
-    random_quaternions
+from quatgrasp.geometry.s3 import canonicalize, from_uniform_cube, quat_multiply, random_quaternions
+from quatgrasp.geometry.so3 import rotation_vector_quaternions
 from quatgrasp.optim.registry import SpaceOptions, is_number, is_positive_int, register
 from quatgrasp.optim.state import BudgetExhausted, SearchState
 from quatgrasp.optim.tree import Expansion
@@ -101,7 +101,7 @@ def cmaes_search(state: SearchState, options: CmaesOptions, seed: int) -> Expans
                 steps = [cma.ask() for _ in range(cma.population_size)]
                 tickets = []
                 for step in steps:
-                    tickets.append(state.request(canonicalize(quat_multiply(start, from_rotation_vector(step)))))
+                    tickets.append(state.request(canonicalize(quat_multiply(start, rotation_vector_quaternions(step)))))
                     if state.full:
                         yield
                 if state.pending:
