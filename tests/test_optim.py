@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from quatgrasp.errors import InputError
-from quatgrasp.geometry.s3 import canonicalize, quat_multiply, random_quaternions, rotation_angle
+from quatgrasp.geometry.s3 import (canonicalize, from_rotation_vector, quat_multiply, random_quaternions,
+                                  rotation_angle)
 from quatgrasp.optim import (METHODS, SCREENED_PER_BUDGET, OptionError, create_optimizer, default_options,
                              maximize)
 from quatgrasp.optim.bamsoo import confidence_width
@@ -22,6 +23,7 @@ CONFIGURATIONS = [
     ("bamsoo", {"domain": "s3", "split": "octree", "kernel": "chart"}),
     ("bamsoo", {"domain": "s3", "split": "longest"}),
     ("bamsoo", {"split": "octree", "h_max": 2}),
+    ("bamsoo", {"warp": "rank", "kappa_grid": (10.0, 40.0, 160.0, 640.0), "refit_every": 7}),
     ("soo", {}),
     ("soo", {"domain": "s3", "split": "octree"}),
     ("random", {}),
@@ -116,7 +118,9 @@ def test_slow_growing_fixed_depth_limit_still_spends_the_budget():
 
 BAD_OPTIONS = {
     "bamsoo": [("kernel", "matern"), ("eta", 1.5), ("kappa", "wide"), ("h_max", "log"), ("split", "thirds"),
-               ("jitter", 0.0), ("max_nodes_per_evaluation", 0), ("domain", "r4")],
+               ("jitter", 0.0), ("max_nodes_per_evaluation", 0), ("domain", "r4"), ("warp", "log"),
+               ("kappa_grid", 40.0), ("kappa_grid", [10.0, -40.0]), ("kappa_grid", ["wide"]), ("refit_every", 0),
+               ("refit_every", 2.5)],
     "soo": [("split", "halves"), ("h_max", 0), ("domain", "so2")],
     "random": [("domain", "r3")],
     "direct": [("locally_biased", "yes"), ("domain", "s2")],
@@ -303,3 +307,100 @@ def test_quaternion_kernel_gp_is_blind_to_the_sign_of_q():
         gp.add(q, float(q[0] ** 2))
     T = random_quaternions(4, 8)
     np.testing.assert_allclose(gp.predict(T)[0], gp.predict(-T)[0])
+
+
+def test_a_kappa_grid_from_yaml_becomes_a_tuple_of_floats():
+    options = create_optimizer("bamsoo", budget=5, kappa_grid=[10, 40]).options
+    assert options.kappa_grid == (10.0, 40.0) and hash(options)
+
+
+def test_rank_warp_models_the_normal_scores_of_the_ranks():
+    from scipy.stats import norm
+    X = random_quaternions(5, 4)
+    values = np.array([-2.9, 3.51, -2.0, 3.62, 3.55])  # two bands; the second spans 0.11 of a range of 6.5
+    gp = GaussianProcess("quaternion", kappa=40.0, capacity=5, warp="rank")
+    for q, value in zip(X, values):
+        gp.add(q, value)
+    scores = norm.ppf((np.argsort(np.argsort(values)) + 0.5) / 5)
+    np.testing.assert_allclose(gp.predict(X)[0], scores, atol=1e-6)  # it interpolates the scores
+    # inside the upper band the grasps are as far apart as the bands are
+    assert scores[3] - scores[1] > scores[2] - scores[0]
+    for value, score in zip(values, scores):
+        assert gp.model_value(value) == pytest.approx(score)
+        assert gp.real_value(score) == pytest.approx(value)
+    # beyond the observed values the map goes on increasing, and back again
+    for value in (-10.0, 3.58, 9.0):
+        assert gp.real_value(gp.model_value(value)) == pytest.approx(value)
+    assert gp.model_value(-10.0) < scores.min() and gp.model_value(9.0) > scores.max()
+
+
+def test_rank_warp_gives_tied_values_one_score():
+    gp = GaussianProcess("quaternion", capacity=4, warp="rank")
+    for q, value in zip(random_quaternions(4, 5), [1.0, 2.0, 2.0, 3.0]):
+        gp.add(q, value)
+    assert gp.model_value(2.0) == pytest.approx(0.0)  # mean rank 2.5 of 4: the median's normal score
+
+
+def _bumps(kappa: float, count: int, seed: int):
+    """A sum of `count` bumps of `kappa` at random rotations, for stacks of quaternions."""
+    centres = random_quaternions(count, seed)
+    return lambda X: np.exp(kappa * (np.square(X @ centres.T) - 1.0)).sum(axis=1)
+
+
+def _local_field(kappa: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """200 rotations within 20 degrees of one rotation, and there a random sum of 60 bumps of `kappa`."""
+    rng = np.random.default_rng(seed)
+    centre = random_quaternions(1, seed)[0]
+
+    def cloud(count: int, degrees: float) -> np.ndarray:
+        return quat_multiply(centre[None], from_rotation_vector(rng.uniform(-1, 1, (count, 3)) * np.deg2rad(degrees)))
+
+    bumps, X = cloud(60, 25.0), cloud(200, 20.0)
+    return X, np.exp(kappa * (np.square(X @ bumps.T) - 1.0)) @ rng.normal(size=60)
+
+
+def test_the_marginal_likelihood_follows_the_length_of_the_function():
+    chosen = []
+    for true_kappa in (10.0, 40.0, 160.0, 640.0):
+        X, y = _local_field(true_kappa, 6)
+        gp = GaussianProcess("quaternion", kappa=10.0, capacity=200, kappa_grid=(10.0, 40.0, 160.0, 640.0))
+        for q, value in zip(X, y):
+            gp.add(q, value)
+        scores = gp.log_marginal_likelihoods()
+        assert gp.select_kappa() == max(scores, key=scores.get) == gp.kappa
+        chosen.append(gp.kappa)
+    # the widest and the narrowest are recognised; in between the choice shortens as the function does
+    assert chosen[0] == 10.0 and chosen[-1] == 640.0 and chosen == sorted(chosen) and chosen[2] > 10.0
+
+
+def test_a_selected_kappa_predicts_as_a_gp_built_with_it():
+    X, T = random_quaternions(60, 8), random_quaternions(5, 9)
+    y = _bumps(160.0, 20, 10)(X)
+    selecting = GaussianProcess("quaternion", kappa=10.0, capacity=8, kappa_grid=(160.0, 40.0))
+    fixed = GaussianProcess("quaternion", kappa=160.0, capacity=8)
+    for q, value in zip(X, y):
+        selecting.add(q, value)
+        fixed.add(q, value)
+    assert selecting.select_kappa() == 160.0
+    for a, b in zip(selecting.predict(T), fixed.predict(T)):
+        np.testing.assert_allclose(a, b, atol=1e-12)
+
+
+def test_bamsoo_rechooses_the_length_on_a_narrow_function():
+    f = _bumps(640.0, 30, 11)
+    seen: list[float] = []
+    original = GaussianProcess.select_kappa
+
+    def spy(self):
+        seen.append(original(self))
+        return seen[-1]
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(GaussianProcess, "select_kappa", spy)
+    try:
+        maximize(lambda q: float(f(q[None])[0]), "bamsoo", budget=100, seed=0,
+                 kappa_grid=(10.0, 40.0, 160.0, 640.0), refit_every=20)
+    finally:
+        mp.undo()
+    # every 20 points of the GP (99: the root's value is not in it), away from the default 26 degrees
+    assert len(seen) == 4 and seen[-1] > 10.0

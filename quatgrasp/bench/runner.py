@@ -20,6 +20,8 @@ from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import rotation_angle
 from quatgrasp.optim import maximize
 
+# kappa for kernel lengths sqrt(2 / kappa) of about 26, 13, 6 and 3 degrees
+KAPPA_GRID = (10.0, 40.0, 160.0, 640.0)
 # label -> (method, options; `batch` is maximize's, not the method's). Labels spell out every option the
 # questions are about.
 VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
@@ -39,6 +41,11 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "cmaes": ("cmaes", {}),  # CMA-ES in a tangent chart, restarted (the peers extra)
     "bamsoo/batch2": ("bamsoo", {"batch": 2}),  # the default BaMSOO asked for 2 and 4 proposals at a time
     "bamsoo/batch4": ("bamsoo", {"batch": 4}),
+    # the banded objective's candidates: a GP on the ranks' normal scores, a kernel length chosen by marginal
+    # likelihood from about 26, 13, 6 and 3 degrees, and both
+    "bamsoo/rank": ("bamsoo", {"warp": "rank"}),
+    "bamsoo/ml-length": ("bamsoo", {"kappa_grid": KAPPA_GRID}),
+    "bamsoo/rank+ml-length": ("bamsoo", {"warp": "rank", "kappa_grid": KAPPA_GRID}),
 }
 QUICK_VARIANTS = ("bamsoo/so3/longest/quat", "soo/so3/longest", "direct/so3", "random")
 

@@ -10,6 +10,11 @@ The GP prediction is vectorised over all children of a split (and redone after e
 
 A batch is the children that pass the UCB test in one or more sweeps, decided with the GP and f+ as they
 were before the batch; each child's value enters the GP when the batch is told.
+
+Beyond the paper (its configuration is `warp: none` with an empty `kappa_grid`): `warp: rank` runs the GP
+on the normal scores of the values' ranks, so that the UCB test compares in those units (f+ mapped there,
+an LCB mapped back to f for the tree), and a non-empty `kappa_grid` re-chooses the kernel's kappa by
+marginal likelihood whenever the GP holds another `refit_every` points (see `quatgrasp.optim.gp`).
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quatgrasp.geometry.cells import center_child_index
-from quatgrasp.optim.gp import KERNELS, GaussianProcess
+from quatgrasp.optim.gp import KERNELS, WARPS, GaussianProcess
 from quatgrasp.optim.registry import SpaceOptions, is_number, is_positive_int, register
 from quatgrasp.optim.state import SearchState
 from quatgrasp.optim.tree import Expansion, Node, PartitionTree, check_tree_options, optimistic_search
@@ -33,8 +38,9 @@ def confidence_width(nodes: int, eta: float) -> float:
 
 @dataclass(frozen=True)
 class BamsooOptions(SpaceOptions):
-    """The partition (`split`, `h_max`), the GP (`kernel`, `kappa`, `jitter`), the confidence `eta` and the
-    guard against trees that grow without evaluating."""
+    """The partition (`split`, `h_max`), the GP (`kernel`, `kappa`, `jitter`, `warp`, and `kappa_grid` with
+    `refit_every` for a length chosen by marginal likelihood), the confidence `eta` and the guard against
+    trees that grow without evaluating."""
 
     split: str = "longest"
     kernel: str = "quaternion"
@@ -43,6 +49,9 @@ class BamsooOptions(SpaceOptions):
     kappa: float = 10.0
     jitter: float = 1e-9
     max_nodes_per_evaluation: int = 200
+    warp: str = "none"
+    kappa_grid: tuple[float, ...] = ()
+    refit_every: int = 25
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -58,13 +67,22 @@ class BamsooOptions(SpaceOptions):
         if not is_positive_int(self.max_nodes_per_evaluation):
             raise ValueError(f"max_nodes_per_evaluation: expected a positive integer, "
                              f"got {self.max_nodes_per_evaluation!r}")
+        if self.warp not in WARPS:
+            raise ValueError(f"warp: unknown warp {self.warp!r} (expected one of {', '.join(WARPS)})")
+        grid = self.kappa_grid
+        if not (isinstance(grid, (list, tuple)) and all(is_number(k) and k > 0 for k in grid)):
+            raise ValueError(f"kappa_grid: expected a list of positive numbers, got {grid!r}")
+        object.__setattr__(self, "kappa_grid", tuple(float(k) for k in grid))  # a YAML list, hashable
+        if not is_positive_int(self.refit_every):
+            raise ValueError(f"refit_every: expected a positive integer, got {self.refit_every!r}")
 
 
 @register("bamsoo", BamsooOptions, max_budget=20_000,
           batch="the children that pass the UCB test in one or more sweeps, decided before the batch")
 def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expansion:
     """BaMSOO on the chart partition with a GP on `kernel`; ends when the budget is spent."""
-    gp = GaussianProcess(options.kernel, kappa=options.kappa, jitter=options.jitter, capacity=state.budget)
+    gp = GaussianProcess(options.kernel, kappa=options.kappa, jitter=options.jitter, capacity=state.budget,
+                         warp=options.warp, kappa_grid=options.kappa_grid)
     center = center_child_index(options.split)
     counts = {"nodes": 1, "since_evaluation": 0}  # the root is node 1
 
@@ -90,13 +108,16 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
             if index not in mean:
                 predicted_mean, predicted_std = gp.predict(chart[remaining])
                 mean, std = dict(zip(remaining, predicted_mean)), dict(zip(remaining, predicted_std))
+                best = gp.model_value(state.best_value)
             width = confidence_width(counts["nodes"], options.eta)
             forced = force and index == max(remaining, key=lambda i: mean[i] + width * std[i])
-            if forced or mean[index] + width * std[index] >= state.best_value:
+            if forced or mean[index] + width * std[index] >= best:
                 ticket = state.request(world[index], cell)
 
                 def arrived(value: float, cell=cell, point=chart[index]) -> None:
                     gp.add(point, value)
+                    if options.kappa_grid and gp.size % options.refit_every == 0:
+                        gp.select_kappa()
                     tree.push(Node(cell, value, True))
 
                 ticket.then(arrived)
@@ -111,6 +132,6 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
                 else:  # pending in a batch: a later sibling may be its antipode
                     known[index + 1:] = state.lookup_many(world[index + 1:])
             else:
-                tree.push(Node(cell, mean[index] - width * std[index], False))
+                tree.push(Node(cell, gp.real_value(mean[index] - width * std[index]), False))
 
     yield from optimistic_search(state, options.domain, options.h_max, expand)

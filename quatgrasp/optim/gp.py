@@ -10,17 +10,35 @@ Adding a point costs O(t^2) (one triangular solve, one new Cholesky row and one 
 a contiguous array, so that predictions call LAPACK's triangular solve without further copies), not O(t^3).
 The mean needs no second solve: with h = L^-1 y_std, mean(x) = (L^-1 k_x) . h, and h follows from L^-1 y
 and L^-1 1, each extended by one entry per new point, however the standardisation of y moves.
+
+Warping (`warp`): `none` models f itself. `rank` models the normal scores of f's ranks,
+Phi^-1((rank - 1/2) / t) (ties share their mean rank), the rank-based inverse normal transform of Bliss
+(1967) and Beasley, Erickson and Allison (2009) as used on objectives by HEBO (Cowen-Rivers et al. 2022):
+a banded objective whose bands differ by much more than the values inside one band becomes evenly spread,
+so that the grasps of one band are as far apart to the GP as the bands are. Every value's target changes
+when a new value arrives, so L^-1 y is one triangular solve per point then (O(t^2), like the update).
+Predictions are in the model's units; `model_value` and `real_value` map f's values there and back
+(identities without warping; piecewise linear between the observed values, linear beyond them).
+
+Length selection (`kappa_grid`, `select_kappa`): the GP keeps one Cholesky factor per kappa of the grid,
+each updated as above, and `select_kappa` switches to the kappa with the highest marginal likelihood of
+the standardised targets, the signal variance profiled out (Rasmussen and Williams 2006, eq. 2.30):
+-t/2 log(y' K^-1 y / t) - sum log diag L. So a choice costs O(t) from the factors at hand (one solve each
+under warping), never a refactorisation, whose multi-threaded BLAS costs milliseconds on a busy machine.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.linalg.lapack import dtrtrs
+from scipy.special import ndtri
+from scipy.stats import rankdata
 
 from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import canonicalize, to_hyperspherical
 
 KERNELS = ("quaternion", "chart")
+WARPS = ("none", "rank")
 
 
 def _is_number(value: object) -> bool:
@@ -41,12 +59,52 @@ def _solve_lower(L: np.ndarray, b: np.ndarray) -> np.ndarray:
     return solution
 
 
+class _Factor:
+    """The Cholesky factor of K + jitter I for one kappa, with L^-1 y and L^-1 1 (buffers sized `capacity`)."""
+
+    def __init__(self, kappa: float, capacity: int) -> None:
+        self.kappa = kappa
+        self.cholesky = np.zeros((0, 0), order="F")
+        self.whitened_values = np.empty(capacity)  # L^-1 y
+        self.whitened_ones = np.empty(capacity)  # L^-1 1
+
+    def grow(self) -> None:
+        for name in ("whitened_values", "whitened_ones"):
+            buffer = getattr(self, name)
+            setattr(self, name, np.concatenate([buffer, np.empty_like(buffer)]))
+
+    def add(self, covariance: np.ndarray, jitter: float, value: float | None) -> None:
+        """One new row from the new point's covariance with the t old ones; L^-1 y too unless `value` is None
+        (then `whiten` must follow)."""
+        t = self.cholesky.shape[0]
+        L = np.zeros((t + 1, t + 1), order="F")
+        L[:t, :t] = self.cholesky
+        row = _solve_lower(self.cholesky, covariance) if t else np.zeros(0)
+        L[t, :t] = row
+        L[t, t] = diagonal = np.sqrt(max(1.0 + jitter - row @ row, jitter))
+        self.cholesky = L
+        self.whitened_ones[t] = (1.0 - row @ self.whitened_ones[:t]) / diagonal
+        if value is not None:
+            self.whitened_values[t] = (value - row @ self.whitened_values[:t]) / diagonal
+
+    def whiten(self, targets: np.ndarray) -> None:
+        """L^-1 y for new targets (one triangular solve)."""
+        self.whitened_values[: targets.size] = _solve_lower(self.cholesky, targets)
+
+    def log_marginal_likelihood(self, mean: float, scale: float) -> float:
+        """-t/2 log(z' K^-1 z / t) - sum log diag L for z = (y - mean) / scale."""
+        t = self.cholesky.shape[0]
+        whitened = (self.whitened_values[:t] - mean * self.whitened_ones[:t]) / scale
+        fit = max(float(whitened @ whitened) / t, 1e-300)
+        return -0.5 * t * float(np.log(fit)) - float(np.sum(np.log(np.diag(self.cholesky))))
+
+
 class GaussianProcess:
     """GP regression; `add` one observation, `predict` many at once. `capacity` sizes the buffers, which
-    grow when more points arrive."""
+    grow when more points arrive. `kappa_grid`: the other kappas `select_kappa` may switch to."""
 
     def __init__(self, kernel: str = "quaternion", kappa: float = 10.0, jitter: float = 1e-9,
-                 capacity: int = 300) -> None:
+                 capacity: int = 300, warp: str = "none", kappa_grid: tuple[float, ...] = ()) -> None:
         capacity = max(int(capacity), 1)
         if kernel not in KERNELS:
             raise InputError(f"kernel: unknown kernel '{kernel}' (expected one of {', '.join(KERNELS)})")
@@ -54,17 +112,28 @@ class GaussianProcess:
             raise InputError(f"kappa: must be a positive number, got {kappa!r}")
         if not (_is_number(jitter) and 0 < jitter < 1):
             raise InputError(f"jitter: must be a number in (0, 1), got {jitter!r}")
+        if warp not in WARPS:
+            raise InputError(f"warp: unknown warp '{warp}' (expected one of {', '.join(WARPS)})")
+        if not all(_is_number(k) and k > 0 for k in kappa_grid):
+            raise InputError(f"kappa_grid: expected positive numbers, got {list(kappa_grid)!r}")
         self.kernel = kernel
-        self.kappa = float(kappa)
         self.jitter = float(jitter)
+        self.warp = warp
+        kappas = dict.fromkeys([float(kappa), *(float(k) for k in kappa_grid)])  # in order, no repeats
+        self._factors = [_Factor(k, capacity) for k in kappas]
+        self._active = self._factors[0]
         dim = 4 if kernel == "quaternion" else 3
         self._points = np.empty((capacity, dim))
         self._values = np.empty(capacity)
-        self._cholesky = np.zeros((0, 0), order="F")
-        self._whitened_values = np.empty(capacity)  # L^-1 y
-        self._whitened_ones = np.empty(capacity)  # L^-1 1
         self._mean, self._scale = 0.0, 1.0
+        self._sorted_values = np.zeros(0)  # rank warp: distinct values, ascending, and their normal scores
+        self._sorted_scores = np.zeros(0)
         self.size = 0
+
+    @property
+    def kappa(self) -> float:
+        """The kappa predictions use."""
+        return self._active.kappa
 
     def features(self, quaternions: np.ndarray) -> np.ndarray:
         """The kernel's input for chart quaternions (m, 4): canonical quaternions or chart angles."""
@@ -72,49 +141,111 @@ class GaussianProcess:
             return canonicalize(quaternions)
         return to_hyperspherical(quaternions)
 
-    def _covariance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def _covariance(self, a: np.ndarray, b: np.ndarray, kappa: float) -> np.ndarray:
         if self.kernel == "quaternion":
-            return np.exp(self.kappa * (np.square(a @ b.T) - 1.0))
+            return np.exp(kappa * (np.square(a @ b.T) - 1.0))
         squared = np.sum(a * a, 1)[:, None] + np.sum(b * b, 1)[None, :] - 2.0 * a @ b.T
-        return np.exp(-0.25 * self.kappa * np.maximum(squared, 0.0))
+        return np.exp(-0.25 * kappa * np.maximum(squared, 0.0))
 
     def add(self, quaternion: np.ndarray, value: float) -> None:
-        """Condition on f(quaternion) = value: one new Cholesky row, then re-standardise the values."""
+        """Condition on f(quaternion) = value: one new Cholesky row per kept kappa, then the targets."""
         x = self.features(np.asarray(quaternion, dtype=float)[None, :])
         t = self.size
         if t == self._values.size:
             self._grow()
-        L = np.zeros((t + 1, t + 1), order="F")
-        L[:t, :t] = self._cholesky
-        row = _solve_lower(self._cholesky, self._covariance(self._points[:t], x)[:, 0]) if t else np.zeros(0)
-        L[t, :t] = row
-        L[t, t] = diagonal = np.sqrt(max(1.0 + self.jitter - row @ row, self.jitter))
-        self._cholesky = L
-        self._whitened_values[t] = (value - row @ self._whitened_values[:t]) / diagonal
-        self._whitened_ones[t] = (1.0 - row @ self._whitened_ones[:t]) / diagonal
+        if self.kernel == "quaternion":
+            closeness = np.square(self._points[:t] @ x[0]) - 1.0
+        for factor in self._factors:
+            if self.kernel == "quaternion":
+                covariance = np.exp(factor.kappa * closeness)
+            else:
+                covariance = self._covariance(self._points[:t], x, factor.kappa)[:, 0]
+            factor.add(covariance, self.jitter, value if self.warp == "none" else None)
         self._points[t] = x[0]
         self._values[t] = value
         self.size = t + 1
+        if self.warp == "none":
+            self._standardise(self._values[: self.size])
+        else:
+            targets = self._targets()
+            self._active.whiten(targets)
+            self._standardise(targets)
+
+    def _targets(self) -> np.ndarray:
+        """What the GP models at its points: f's values, or the normal scores of their ranks."""
         values = self._values[: self.size]
-        self._mean = float(values.mean())
-        spread = float(values.std())
+        if self.warp == "none":
+            return values
+        scores = ndtri((rankdata(values) - 0.5) / self.size)
+        self._sorted_values, first = np.unique(values, return_index=True)
+        self._sorted_scores = scores[first]
+        return scores
+
+    def _standardise(self, targets: np.ndarray) -> None:
+        self._mean = float(targets.mean())
+        spread = float(targets.std())
         self._scale = spread if spread > 0 else 1.0
+
+    def model_value(self, value: float) -> float:
+        """f's `value` in the units `predict` returns (itself without warping)."""
+        if self.warp == "none" or self._sorted_values.size == 0:
+            return value
+        return _monotone_map(value, self._sorted_values, self._sorted_scores)
+
+    def real_value(self, model: float) -> float:
+        """A value in the model's units as a value of f (the inverse of `model_value`)."""
+        if self.warp == "none" or self._sorted_values.size == 0:
+            return model
+        return _monotone_map(model, self._sorted_scores, self._sorted_values)
+
+    def log_marginal_likelihoods(self) -> dict[float, float]:
+        """Each kept kappa's profiled log marginal likelihood of the standardised targets."""
+        if self.warp != "none":
+            targets = self._targets()
+            for factor in self._factors:
+                if factor is not self._active:
+                    factor.whiten(targets)
+        return {f.kappa: f.log_marginal_likelihood(self._mean, self._scale) for f in self._factors}
+
+    def select_kappa(self) -> float:
+        """Switch to the kept kappa of highest marginal likelihood (the earlier one on ties); returns it.
+        With fewer than two points, or a single kappa, nothing changes."""
+        if self.size < 2 or len(self._factors) == 1:
+            return self.kappa
+        scores = self.log_marginal_likelihoods()
+        best = max(scores.values())
+        self._active = next(f for f in self._factors if scores[f.kappa] == best)
+        return self.kappa
 
     def _grow(self) -> None:
         """Double the point buffers (screened values can outnumber the budget that sized them)."""
         self._points = np.concatenate([self._points, np.empty_like(self._points)])
-        for name in ("_values", "_whitened_values", "_whitened_ones"):
-            buffer = getattr(self, name)
-            setattr(self, name, np.concatenate([buffer, np.empty_like(buffer)]))
+        self._values = np.concatenate([self._values, np.empty_like(self._values)])
+        for factor in self._factors:
+            factor.grow()
 
     def predict(self, quaternions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Posterior mean and standard deviation (in f's units) at chart quaternions (m, 4)."""
+        """Posterior mean and standard deviation (in the model's units: f's without warping) at chart
+        quaternions (m, 4)."""
         x = self.features(np.asarray(quaternions, dtype=float))
         if self.size == 0:
             return np.full(len(x), self._mean), np.full(len(x), self._scale)
         t = self.size
-        reduced = _solve_lower(self._cholesky, self._covariance(self._points[:t], x))
-        whitened = (self._whitened_values[:t] - self._mean * self._whitened_ones[:t]) / self._scale
+        factor = self._active
+        reduced = _solve_lower(factor.cholesky, self._covariance(self._points[:t], x, factor.kappa))
+        whitened = (factor.whitened_values[:t] - self._mean * factor.whitened_ones[:t]) / self._scale
         mean = reduced.T @ whitened
         variance = np.maximum(1.0 - np.sum(reduced * reduced, axis=0), 0.0)
         return self._mean + self._scale * mean, self._scale * np.sqrt(variance)
+
+
+def _monotone_map(x: float, xs: np.ndarray, ys: np.ndarray) -> float:
+    """The piecewise-linear increasing map through (xs, ys) (xs ascending), extended linearly beyond the ends
+    with the end-to-end slope (1 for a single point)."""
+    if xs.size == 1 or xs[-1] == xs[0]:
+        return float(ys[0] + (x - xs[0]))
+    if xs[0] <= x <= xs[-1]:
+        return float(np.interp(x, xs, ys))
+    slope = (ys[-1] - ys[0]) / (xs[-1] - xs[0])
+    end = 0 if x < xs[0] else -1
+    return float(ys[end] + slope * (x - xs[end]))
