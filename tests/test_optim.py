@@ -24,6 +24,7 @@ CONFIGURATIONS = [
     ("bamsoo", {"domain": "s3", "split": "longest"}),
     ("bamsoo", {"split": "octree", "h_max": 2}),
     ("bamsoo", {"warp": "rank", "kappa_grid": (10.0, 40.0, 160.0, 640.0), "refit_every": 7}),
+    ("bamsoo", {"local_every": 2, "local_length_deg": 5.0}),
     ("soo", {}),
     ("soo", {"domain": "s3", "split": "octree"}),
     ("random", {}),
@@ -120,7 +121,8 @@ BAD_OPTIONS = {
     "bamsoo": [("kernel", "matern"), ("eta", 1.5), ("kappa", "wide"), ("h_max", "log"), ("split", "thirds"),
                ("jitter", 0.0), ("max_nodes_per_evaluation", 0), ("domain", "r4"), ("warp", "log"),
                ("kappa_grid", 40.0), ("kappa_grid", [10.0, -40.0]), ("kappa_grid", ["wide"]), ("refit_every", 0),
-               ("refit_every", 2.5)],
+               ("refit_every", 2.5), ("local_every", -1), ("local_every", True), ("local_length_deg", 0.0),
+               ("local_length_deg", 120.0)],
     "soo": [("split", "halves"), ("h_max", 0), ("domain", "so2")],
     "random": [("domain", "r3")],
     "direct": [("locally_biased", "yes"), ("domain", "s2")],
@@ -404,3 +406,38 @@ def test_bamsoo_rechooses_the_length_on_a_narrow_function():
         mp.undo()
     # every 20 points of the GP (99: the root's value is not in it), away from the default 26 degrees
     assert len(seen) == 4 and seen[-1] > 10.0
+
+
+def test_a_trust_region_grows_shrinks_and_restarts_away_from_spent_centres():
+    from quatgrasp.optim import local
+    regions = local.TrustRegions(8.0, seed=0)
+    far, centre = random_quaternions(2, 12)
+    regions.observe(far, 1.0)
+    regions.observe(centre, 2.0)  # outside the region around `far`: no move
+    assert regions.centre is far
+    regions.observe(quat_multiply(far, from_rotation_vector(np.array([0.05, 0.0, 0.0]))), 1.5)  # inside: moves
+    assert regions.best == 1.5
+    for _ in range(local.SUCCESSES):
+        regions.told(2.0, improved=True)
+    assert regions.length == pytest.approx(2 * np.deg2rad(8.0))
+    for _ in range(local.FAILURES):
+        regions.told(0.0, improved=False)
+    assert regions.length == pytest.approx(np.deg2rad(8.0))
+    spent = regions.centre
+    while not regions.spent:
+        regions.told(0.0, improved=False)
+    assert regions.spent == [spent] and regions.length == pytest.approx(np.deg2rad(8.0))
+    assert regions.centre is centre and regions.best == 2.0  # the best value seen, far from the spent centre
+    samples = regions.candidates()
+    assert samples.shape == (local.CANDIDATES, 4) and np.all(rotation_angle(samples, centre) <= np.deg2rad(8.0) + 1e-12)
+
+
+def test_local_steps_are_interleaved_with_the_tree_and_batch_like_it():
+    f = Recorder()
+    result = maximize(f, "bamsoo", budget=90, seed=1, local_every=2, kappa_grid=(10.0, 160.0))
+    local_steps = [e for e in result.history if e.cell is None]
+    assert 25 <= len(local_steps) <= 30  # one after every two tree evaluations (the root comes first)
+    batched = [maximize(Recorder(), "bamsoo", budget=90, seed=1, batch=4, local_every=2) for _ in range(2)]
+    quaternions = [np.array([e.quaternion for e in r.history]) for r in batched]
+    np.testing.assert_array_equal(*quaternions)
+    assert len(quaternions[0]) == 90 and (np.abs(quaternions[0] @ quaternions[0].T) - 2 * np.eye(90)).max() < 1 - 1e-12

@@ -13,6 +13,8 @@ matrix:
     - {label: ml-length, method: bamsoo, options.kappa_grid: [10, 40, 160, 640]}
     - {label: rank-ml-length, method: bamsoo, options.warp: rank, options.kappa_grid: [10, 40, 160, 640]}
     - {label: rank, method: bamsoo, options.warp: rank}
+    - {label: ml-length-local, method: bamsoo, options.kappa_grid: [10, 40, 160, 640], options.local_every: 2}
+    - {label: local, method: bamsoo, options.local_every: 2}
     - {label: soo, method: soo}
     - {label: direct, method: direct}
   optimizer.seed: [0, 1, 2]

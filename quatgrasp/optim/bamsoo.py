@@ -14,7 +14,9 @@ were before the batch; each child's value enters the GP when the batch is told.
 Beyond the paper (its configuration is `warp: none` with an empty `kappa_grid`): `warp: rank` runs the GP
 on the normal scores of the values' ranks, so that the UCB test compares in those units (f+ mapped there,
 an LCB mapped back to f for the tree), and a non-empty `kappa_grid` re-chooses the kernel's kappa by
-marginal likelihood whenever the GP holds another `refit_every` points (see `quatgrasp.optim.gp`).
+marginal likelihood whenever the GP holds another `refit_every` points (see `quatgrasp.optim.gp`), and
+`local_every` > 0 interleaves one local step of a trust region on SO(3) after every `local_every` tree
+evaluations (see `quatgrasp.optim.local`); a local value enters the GP and f+, never the tree.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import numpy as np
 
 from quatgrasp.geometry.cells import center_child_index
 from quatgrasp.optim.gp import KERNELS, WARPS, GaussianProcess
+from quatgrasp.optim.local import TrustRegions
 from quatgrasp.optim.registry import SpaceOptions, is_number, is_positive_int, register
 from quatgrasp.optim.state import SearchState
 from quatgrasp.optim.tree import Expansion, Node, PartitionTree, check_tree_options, optimistic_search
@@ -39,8 +42,9 @@ def confidence_width(nodes: int, eta: float) -> float:
 @dataclass(frozen=True)
 class BamsooOptions(SpaceOptions):
     """The partition (`split`, `h_max`), the GP (`kernel`, `kappa`, `jitter`, `warp`, and `kappa_grid` with
-    `refit_every` for a length chosen by marginal likelihood), the confidence `eta` and the guard against
-    trees that grow without evaluating."""
+    `refit_every` for a length chosen by marginal likelihood), the confidence `eta`, the guard against
+    trees that grow without evaluating, and the trust regions (`local_every`, 0 for none, and their initial
+    `local_length_deg`)."""
 
     split: str = "longest"
     kernel: str = "quaternion"
@@ -52,6 +56,8 @@ class BamsooOptions(SpaceOptions):
     warp: str = "none"
     kappa_grid: tuple[float, ...] = ()
     refit_every: int = 25
+    local_every: int = 0
+    local_length_deg: float = 8.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -75,6 +81,11 @@ class BamsooOptions(SpaceOptions):
         object.__setattr__(self, "kappa_grid", tuple(float(k) for k in grid))  # a YAML list, hashable
         if not is_positive_int(self.refit_every):
             raise ValueError(f"refit_every: expected a positive integer, got {self.refit_every!r}")
+        if not (self.local_every == 0 or is_positive_int(self.local_every)):
+            raise ValueError(f"local_every: expected 0 (no trust regions) or a positive integer, "
+                             f"got {self.local_every!r}")
+        if not (is_number(self.local_length_deg) and 0 < self.local_length_deg <= 90):
+            raise ValueError(f"local_length_deg: must be a number in (0, 90], got {self.local_length_deg!r}")
 
 
 @register("bamsoo", BamsooOptions, max_budget=20_000,
@@ -84,7 +95,34 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
     gp = GaussianProcess(options.kernel, kappa=options.kappa, jitter=options.jitter, capacity=state.budget,
                          warp=options.warp, kappa_grid=options.kappa_grid)
     center = center_child_index(options.split)
-    counts = {"nodes": 1, "since_evaluation": 0}  # the root is node 1
+    counts = {"nodes": 1, "since_evaluation": 0, "tree": 0}  # the root is node 1; tree: evaluations asked
+    regions = TrustRegions(options.local_length_deg, seed) if options.local_every else None
+
+    def learn(point: np.ndarray, value: float) -> None:
+        gp.add(point, value)
+        if options.kappa_grid and gp.size % options.refit_every == 0:
+            gp.select_kappa()
+        if regions is not None:
+            regions.observe(point, value)
+
+    def local_step() -> Expansion:
+        """Propose the best-UCB rotation of the current trust region (nothing if it is already known)."""
+        candidates = regions.candidates()
+        candidate_mean, candidate_std = gp.predict(candidates)
+        width = confidence_width(counts["nodes"], options.eta)
+        point = candidates[int(np.argmax(candidate_mean + width * candidate_std))]
+        world = state.world(point)
+        if state.lookup_many(world[None, :])[0] is not None:
+            return
+
+        def arrived(value: float) -> None:
+            improved = value > regions.best
+            learn(point, value)
+            regions.told(value, improved)
+
+        state.request(world, None).then(arrived)
+        if state.full:
+            yield
 
     def expand(tree: PartitionTree, parent: Node) -> Expansion:
         cells = parent.cell.split(options.split)
@@ -115,9 +153,7 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
                 ticket = state.request(world[index], cell)
 
                 def arrived(value: float, cell=cell, point=chart[index]) -> None:
-                    gp.add(point, value)
-                    if options.kappa_grid and gp.size % options.refit_every == 0:
-                        gp.select_kappa()
+                    learn(point, value)
                     tree.push(Node(cell, value, True))
 
                 ticket.then(arrived)
@@ -125,7 +161,11 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
                 force = False
                 if state.full:
                     yield
-                if ticket.resolved:  # the GP has changed: predict again, and look later siblings up again
+                counts["tree"] += 1
+                local = regions is not None and regions.centre is not None and counts["tree"] % options.local_every == 0
+                if local:
+                    yield from local_step()
+                if ticket.resolved or local:  # the GP has changed: predict again, and look later siblings up again
                     mean, std = {}, {}
                     # a later sibling may be this rotation's antipode (the s3 domain's first split)
                     known[index + 1:] = state.lookup_many(world[index + 1:])
