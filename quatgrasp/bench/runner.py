@@ -46,6 +46,9 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "bamsoo/rank": ("bamsoo", {"warp": "rank"}),
     "bamsoo/ml-length": ("bamsoo", {"kappa_grid": KAPPA_GRID}),
     "bamsoo/rank+ml-length": ("bamsoo", {"warp": "rank", "kappa_grid": KAPPA_GRID}),
+    # trust regions on SO(3): one local step after every two tree evaluations, with and without the grid
+    "bamsoo/local": ("bamsoo", {"local_every": 2}),
+    "bamsoo/ml-length+local": ("bamsoo", {"kappa_grid": KAPPA_GRID, "local_every": 2}),
 }
 QUICK_VARIANTS = ("bamsoo/so3/longest/quat", "soo/so3/longest", "direct/so3", "random")
 
