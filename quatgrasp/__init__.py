@@ -22,5 +22,6 @@ __version__ = "0.1.0"
 #   2: screening on by default (collision_initially orientations cost no budget), soft-finger GWS contacts
 #      (sim.contact_model: soft), the expanding-polytope epsilon, candidates re-ranked under perturbation
 #      (the robustness study is of the recommended grasp), a shorter episode (no hold after the lift), and
-#      the GWS volume scored only where it is reported (evaluation records log it as null).
+#      the GWS volume scored only where it is reported (evaluation records log it as null), and BaMSOO's
+#      GP learning the root's value too.
 RESULTS_VERSION: int = 2

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from quatgrasp.errors import InputError
-from quatgrasp.geometry.s3 import (canonicalize, from_rotation_vector, quat_multiply, random_quaternions,
-                                  rotation_angle)
+from quatgrasp.geometry.s3 import canonicalize, quat_multiply, random_quaternions, rotation_angle
+from quatgrasp.geometry.so3 import rotation_vector_quaternions
 from quatgrasp.optim import (METHODS, SCREENED_PER_BUDGET, OptionError, create_optimizer, default_options,
                              maximize)
 from quatgrasp.optim.bamsoo import confidence_width
@@ -355,7 +355,7 @@ def _local_field(kappa: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
     centre = random_quaternions(1, seed)[0]
 
     def cloud(count: int, degrees: float) -> np.ndarray:
-        return quat_multiply(centre[None], from_rotation_vector(rng.uniform(-1, 1, (count, 3)) * np.deg2rad(degrees)))
+        return quat_multiply(centre[None], rotation_vector_quaternions(rng.uniform(-1, 1, (count, 3)) * np.deg2rad(degrees)))
 
     bumps, X = cloud(60, 25.0), cloud(200, 20.0)
     return X, np.exp(kappa * (np.square(X @ bumps.T) - 1.0)) @ rng.normal(size=60)
@@ -404,8 +404,8 @@ def test_bamsoo_rechooses_the_length_on_a_narrow_function():
                  kappa_grid=(10.0, 40.0, 160.0, 640.0), refit_every=20)
     finally:
         mp.undo()
-    # every 20 points of the GP (99: the root's value is not in it), away from the default 26 degrees
-    assert len(seen) == 4 and seen[-1] > 10.0
+    # every 20 points of the GP (all 100 values, the root's included), away from the default 26 degrees
+    assert len(seen) == 5 and seen[-1] > 10.0
 
 
 def test_a_trust_region_grows_shrinks_and_restarts_away_from_spent_centres():
@@ -415,7 +415,7 @@ def test_a_trust_region_grows_shrinks_and_restarts_away_from_spent_centres():
     regions.observe(far, 1.0)
     regions.observe(centre, 2.0)  # outside the region around `far`: no move
     assert regions.centre is far
-    regions.observe(quat_multiply(far, from_rotation_vector(np.array([0.05, 0.0, 0.0]))), 1.5)  # inside: moves
+    regions.observe(quat_multiply(far, rotation_vector_quaternions(np.array([0.05, 0.0, 0.0]))), 1.5)  # inside: moves
     assert regions.best == 1.5
     for _ in range(local.SUCCESSES):
         regions.told(2.0, improved=True)

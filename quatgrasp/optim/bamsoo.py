@@ -174,4 +174,6 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
             else:
                 tree.push(Node(cell, gp.real_value(mean[index] - width * std[index]), False))
 
-    yield from optimistic_search(state, options.domain, options.h_max, expand)
+    # the root's value is data like every other: it enters the GP (it did not before results version 2)
+    yield from optimistic_search(state, options.domain, options.h_max, expand,
+                                 learn=lambda cell, value: learn(cell.quaternion, value))

@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from quatgrasp.geometry.s3 import from_rotation_vector, quat_multiply, rotation_angle
+from quatgrasp.geometry.s3 import quat_multiply, rotation_angle
+from quatgrasp.geometry.so3 import rotation_vector_quaternions
 
 CANDIDATES = 64
 SUCCESSES, FAILURES = 3, 4
@@ -51,7 +52,7 @@ class TrustRegions:
         directions = self.rng.normal(size=(CANDIDATES, 3))
         directions /= np.linalg.norm(directions, axis=1, keepdims=True)
         radii = self.length * self.rng.uniform(size=(CANDIDATES, 1)) ** (1.0 / 3.0)
-        return quat_multiply(self.centre[None, :], from_rotation_vector(directions * radii))
+        return quat_multiply(self.centre[None, :], rotation_vector_quaternions(directions * radii))
 
     def told(self, value: float, improved: bool) -> None:
         """Count a local step's outcome (`improved`: it beat the region's best), then grow, shrink or restart."""
