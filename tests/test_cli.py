@@ -23,7 +23,7 @@ def test_command_parameters_are_declared_with_annotated():
     """Options as `name: Annotated[type, typer.Option(...)] = default`, never as the default itself."""
     offenders = []
     for path in sorted((ROOT / "quatgrasp").rglob("*.py")):
-        if path.name not in ("command.py", "cli.py") or path.parent.name == "bench":
+        if path.name not in ("command.py", "cli.py"):
             continue
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.FunctionDef):

@@ -9,7 +9,7 @@ import platform
 import time
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any, Optional
+from typing import Annotated, Any, Optional
 
 import typer
 
@@ -56,28 +56,38 @@ def print_table(rows: list[dict[str, Any]], budgets: list[int]) -> None:
 
 
 def bench_command(
-    out: Path = typer.Option(Path("runs/bench"), "--out", help="Folder for summary.csv and bench.json."),
-    quick: bool = typer.Option(False, "--quick", help="A short run: smooth functions, 4 methods, 3 seeds, budgets 50,100."),
-    functions: Optional[str] = typer.Option(None, "--functions", help=f"Comma-separated subset of: {', '.join(FUNCTIONS)}."),
-    methods: Optional[str] = typer.Option(None, "--methods", help="Comma-separated subset of the variants (see --list)."),
-    seeds: int = typer.Option(10, "--seeds", min=1, help="Seeds (= function instances) per function and variant."),
-    budgets: str = typer.Option("50,100,300", "--budgets", help="Budgets to report (one run at the largest)."),
-    scaling: str = typer.Option("300,1000,3000", "--scaling", help="Budgets for BaMSOO's overhead growth ('' = skip)."),
-    jobs: int = typer.Option(1, "--jobs", min=1, help="Worker processes (overhead figures are best with 1)."),
-    list_variants: bool = typer.Option(False, "--list", help="List functions and variants, then exit."),
-    grasp: bool = typer.Option(False, "--grasp", help="Benchmark the grasp simulator instead: every bundled goblet "
-                               "and pan, 5 rim points x 300 random orientations (--quick: 30); writes "
-                               "grasp_summary.csv and grasp_bench.json."),
-    overhead: Optional[Path] = typer.Option(None, "--overhead", help="Profile a run config instead (e.g. "
-                                            "configs/example.yaml): milliseconds per evaluation in mj_step "
-                                            "and outside it, median of --repeats in-process runs; writes "
-                                            "overhead.json."),
-    repeats: int = typer.Option(3, "--repeats", min=1, help="Runs of --overhead (medians are reported)."),
-    physics: Optional[str] = typer.Option(None, "--physics", help="Compare simulation settings with the defaults "
-                                          "instead: comma-separated candidates, 'noise' or 'all' (see "
-                                          "docs/physics.md); every bundled object; writes physics.json."),
-    orientations: int = typer.Option(20, "--orientations", min=1, help="Grasps per rim point of --physics."),
-    objects: Optional[str] = typer.Option(None, "--objects", help="Comma-separated bundled objects of --physics."),
+    out: Annotated[Path, typer.Option("--out", help="Folder for summary.csv and bench.json.")] = Path("runs/bench"),
+    quick: Annotated[bool, typer.Option(
+        "--quick", help="A short run: smooth functions, 4 methods, 3 seeds, budgets 50,100.")] = False,
+    functions: Annotated[Optional[str], typer.Option(
+        "--functions", help=f"Comma-separated subset of: {', '.join(FUNCTIONS)}.")] = None,
+    methods: Annotated[Optional[str], typer.Option(
+        "--methods", help="Comma-separated subset of the variants (see --list).")] = None,
+    seeds: Annotated[int, typer.Option(
+        "--seeds", min=1, help="Seeds (= function instances) per function and variant.")] = 10,
+    budgets: Annotated[str, typer.Option(
+        "--budgets", help="Budgets to report (one run at the largest).")] = "50,100,300",
+    scaling: Annotated[str, typer.Option(
+        "--scaling", help="Budgets for BaMSOO's overhead growth ('' = skip).")] = "300,1000,3000",
+    jobs: Annotated[int, typer.Option(
+        "--jobs", min=1, help="Worker processes (overhead figures are best with 1).")] = 1,
+    list_variants: Annotated[bool, typer.Option("--list", help="List functions and variants, then exit.")] = False,
+    grasp: Annotated[bool, typer.Option(
+        "--grasp", help="Benchmark the grasp simulator instead: every bundled goblet and pan, 5 rim points x 300 "
+                        "random orientations (--quick: 30); writes grasp_summary.csv and grasp_bench.json.")] = False,
+    overhead: Annotated[Optional[Path], typer.Option(
+        "--overhead", help="Profile a run config instead (e.g. configs/example.yaml): milliseconds per evaluation "
+                           "in mj_step and outside it, median of --repeats in-process runs; writes "
+                           "overhead.json.")] = None,
+    repeats: Annotated[int, typer.Option("--repeats", min=1, help="Runs of --overhead (medians are reported).")] = 3,
+    physics: Annotated[Optional[str], typer.Option(
+        "--physics", help="Compare simulation settings with the defaults instead: comma-separated candidates, "
+                          "'noise' or 'all' (see docs/physics.md); every bundled object; writes "
+                          "physics.json.")] = None,
+    orientations: Annotated[int, typer.Option(
+        "--orientations", min=1, help="Grasps per rim point of --physics.")] = 20,
+    objects: Annotated[Optional[str], typer.Option(
+        "--objects", help="Comma-separated bundled objects of --physics.")] = None,
 ) -> None:
     """Run every optimiser on test functions over SO(3) with known maxima; print and save the table."""
     if physics is not None:
