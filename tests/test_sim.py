@@ -87,6 +87,12 @@ def test_result_carries_the_pose_and_serialises(square):
     assert set(data["contacts"][0]) == {"point", "normal", "mu", "torsion"}
 
 
+def test_the_torque_scale_is_one_over_the_farthest_corner_from_the_centre_of_mass(square):
+    """The box stands centred on its centre of mass, so r_max is its half diagonal."""
+    assert np.allclose(square.center, [0.0, 0.0, 0.06])
+    assert square.torque_scale == pytest.approx(1.0 / np.linalg.norm([0.02, 0.02, 0.06]), rel=1e-12)
+
+
 def test_palm_inside_the_object_is_an_initial_collision(sdh_box):
     result = sdh_box.evaluate((0.0, 0.0, 0.06), UPRIGHT)
     assert result.status == "collision_initially" and result.steps == 0

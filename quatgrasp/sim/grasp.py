@@ -25,6 +25,7 @@ from quatgrasp.errors import InputError
 from quatgrasp.quality import epsilon as gws_epsilon
 from quatgrasp.quality import epsilon_and_volume as gws_epsilon_and_volume
 from quatgrasp.quality import merge_contacts
+from quatgrasp.quality import torque_scale_for
 from quatgrasp.sim.gripper import Gripper
 from quatgrasp.sim.objective import objective_for
 from quatgrasp.sim.result import Contact, GraspResult, Precheck
@@ -142,7 +143,7 @@ class GraspSimulator:
         self._close = np.array([gripper.close_ctrl[n] for n in idx.actuator_names])
         self._actuated_qpos = self.model.jnt_qposadr[self.model.actuator_trnid[idx.actuator_ids, 0]]
         self._center = np.asarray(obj.center_of_mass, dtype=float)
-        self._torque_scale = 1.0 / float(obj.r_max)
+        self._torque_scale = torque_scale_for(obj.mesh.vertices, self._center)
         # Lookup tables, is a contact between these two geoms hand-object / hand-obstacle? (ngeom, ngeom)
         # flattened, indexed by contact.geom @ _pair_stride: one gather per test
         self._pair_stride = np.array([self.model.ngeom, 1])
