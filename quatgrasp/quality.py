@@ -65,8 +65,9 @@ _PARALLEL_TOLERANCE = 1e-9
 _INSIDE_TOLERANCE = 1e-9
 # Wrenches closer than this fraction of the largest coordinate count as one point for qhull.
 _DUPLICATE_TOLERANCE = 1e-9
-# Weight of the "weights sum to one" row in the non-negative least squares for the distance to the hull.
-_SIMPLEX_WEIGHT = 1e4
+# Weights of the "weights sum to one" row in the non-negative least squares for the distance to the hull,
+# tried in turn until the answer passes the optimality check (1e4 alone once stopped 2e-6 short).
+_SIMPLEX_WEIGHTS = (1e4, 1e2, 1e6)
 # The expanding polytope: a wrench counts as beyond a facet plane, and a facet as one of the hull's, beyond
 # (within) this fraction of the largest wrench coordinate. It bounds the error of the nearest facet's offset.
 _FACET_TOLERANCE = 1e-12
@@ -218,17 +219,28 @@ def _distance_to_hull(W: np.ndarray) -> float | None:
     """Euclidean distance from the origin to conv(W): the minimum-norm convex combination of the rows.
 
     Non-negative least squares with a heavily weighted "weights sum to one" row; dividing the combination
-    by its weight sum makes the answer a point of the hull, exact once the active rows are found.
+    by its weight sum makes the answer a point of the hull, exact once the active rows are found, which the
+    first-order optimality test checks (every row at least as far along the point as the point itself).
     None if the solver runs out of iterations (not seen in practice; the caller falls back to the facets).
     """
-    system = np.vstack([W.T, np.full((1, len(W)), _SIMPLEX_WEIGHT)])
-    target = np.zeros(W.shape[1] + 1)
-    target[-1] = _SIMPLEX_WEIGHT
-    try:
-        weights, _ = nnls(system, target, maxiter=50 * len(W))
-    except RuntimeError:
-        return None
-    return float(np.linalg.norm(W.T @ weights) / weights.sum())
+    scale_squared = max(float(np.abs(W).max()), 1e-300) ** 2
+    found = []
+    for simplex_weight in _SIMPLEX_WEIGHTS:
+        system = np.vstack([W.T, np.full((1, len(W)), simplex_weight)])
+        target = np.zeros(W.shape[1] + 1)
+        target[-1] = simplex_weight
+        try:
+            weights, _ = nnls(system, target, maxiter=50 * len(W))
+        except RuntimeError:
+            continue
+        point = W.T @ weights / weights.sum()
+        found.append(float(np.linalg.norm(point)))
+        # optimal iff no row lies on the origin's side of the plane through the point normal to it
+        if float(np.min(W @ point)) >= point @ point - _INSIDE_TOLERANCE * scale_squared:
+            return found[-1]
+    # every weighting stopped at a non-optimal active set: each answer is a point of the hull, so the
+    # nearest of them is the best bound; None if the solver failed every time
+    return min(found) if found else None
 
 
 def _initial_simplex(W: np.ndarray, tolerance: float) -> np.ndarray | None:

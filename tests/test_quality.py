@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import nnls
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
@@ -440,6 +441,19 @@ def test_epsilon_never_decreases_as_torsion_grows(
     low_value = epsilon(*args, low)
     assert low_value >= point_value - 1e-9
     assert epsilon(*args, high[:count]) >= low_value - 1e-9
+
+
+def test_the_distance_outside_is_the_minimum_norm_point_where_one_weighting_stops_short():
+    # found by the property above: non-negative least squares with the sum row weighted 1e4 alone stopped
+    # at an active set 2e-6 short of the minimum; the optimality check sends it to another weighting
+    points, radial = sphere_grasp(2, 526046)
+    normals = radial + 0.4 * np.random.default_rng(526046).normal(size=radial.shape)
+    args = (points, normals, 0.5, ORIGIN, 1.0, 6)
+    point_value, soft_value = epsilon(*args), epsilon(*args, np.array([0.03125, 0.0]))
+    assert point_value < 0 and soft_value >= point_value - 1e-12
+    W = grasp_wrenches(*args, np.array([0.03125, 0.0]))
+    weights = nnls(np.vstack([W.T, np.full((1, len(W)), 1e6)]), np.r_[np.zeros(6), 1e6], maxiter=5000)[0]
+    assert abs(-soft_value - np.linalg.norm(W.T @ weights / weights.sum())) < 1e-9
 
 
 @settings(max_examples=40, deadline=None)

@@ -101,7 +101,7 @@ def rescore_volume(record: Mapping[str, Any]) -> float:
     contacts, centre, torque scale and cone edges: the value the simulator reports for a success with
     `score_volume` on, bit for bit, for a record logged with it off. A contact without `torsion` (a log from
     before soft contacts) is a point contact; a record without contacts has volume 0.0."""
-    contacts = record["contacts"]
+    contacts = record.get("contacts")
     if not contacts:
         return 0.0
     points = np.array([c["point"] for c in contacts], dtype=float)
