@@ -439,7 +439,7 @@ def test_real_run_killed_is_reported_incomplete(real_run: Path, tmp_path: Path) 
     assert result.exit_code == 0, result.output
     assert "INCOMPLETE" in result.stdout
     run = load_run(killed)
-    assert 0 < len(run.records) < 10 and not run.complete
+    assert 0 < len(run.records) < len(load_run(real_run).records) and not run.complete  # screened ones count too
     assert "INCOMPLETE run" in (killed / "report" / "index.html").read_text()
 
 
