@@ -186,6 +186,20 @@ def test_a_batched_screened_run_cut_anywhere_resumes_to_the_uninterrupted_one(go
         assert complete and comparable(records) == comparable(full)
 
 
+def test_progress_counts_simulated_grasps_against_the_budget(capsys: pytest.CaptureFixture[str]) -> None:
+    from quatgrasp.experiment.cli import PlainProgress
+
+    progress = PlainProgress()
+    progress.start({0: 2}, {0: 0})
+    screened = {"rim_index": 0, "objective": -2.5, "status": "collision_initially", "screened": True}
+    for record in (screened, {"rim_index": 0, "objective": 0.5, "status": "object_dropped"}, screened,
+                   {"rim_index": 0, "objective": 3.2, "status": "success"}):
+        progress.update(record)
+    lines = capsys.readouterr().err.splitlines()
+    assert lines == ["rim 0: 1/2 simulated, 1 screened, best objective 0.5 (object_dropped)",
+                     "rim 0: 2/2 simulated, 2 screened, best objective 3.2 (success)"]
+
+
 def test_run_folders_never_collide(tmp_path: Path) -> None:
     folders = {new_run_dir(tmp_path, "same") for _ in range(50)}
     assert len(folders) == 50 and all(folder.is_dir() for folder in folders)

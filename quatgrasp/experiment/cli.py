@@ -26,6 +26,7 @@ class PlainProgress:
     def __init__(self) -> None:
         self.totals: dict[int, int] = {}
         self.done: dict[int, int] = {}
+        self.screened: dict[int, int] = {}
         self.best: dict[int, tuple[float, str]] = {}
 
     def start(self, totals: dict[int, int], done: dict[int, int]) -> None:
@@ -36,18 +37,24 @@ class PlainProgress:
                 self._line(index, "replayed from the log")
 
     def update(self, record: dict[str, Any]) -> None:
-        """Count the record; print a line every tenth of the budget and at the end."""
+        """Count the record (a screened one costs no budget); print a line every tenth of the budget and at
+        the end."""
         index = record["rim_index"]
-        self.done[index] += 1
         if index not in self.best or record["objective"] > self.best[index][0]:
             self.best[index] = (record["objective"], record["status"])
+        if record.get("screened"):
+            self.screened[index] = self.screened.get(index, 0) + 1
+            return
+        self.done[index] += 1
         step = max(1, round(self.totals[index] * PLAIN_STEP_FRACTION))
         if self.done[index] % step == 0 or self.done[index] == self.totals[index]:
             self._line(index)
 
     def _line(self, index: int, note: str = "") -> None:
         best = self.best.get(index)
-        text = f"rim {index}: {self.done[index]}/{self.totals[index]} evaluations"
+        text = f"rim {index}: {self.done[index]}/{self.totals[index]} simulated"
+        if self.screened.get(index):
+            text += f", {self.screened[index]} screened"
         if best is not None:
             text += f", best objective {best[0]:.4g} ({best[1]})"
         print(f"{text}{', ' + note if note else ''}", file=sys.stderr, flush=True)
@@ -82,7 +89,8 @@ class RichProgress:
         if index not in self.best or record["objective"] > self.best[index]:
             self.best[index] = record["objective"]
             fields["best"] = f"best {record['objective']:.4g} ({record['status']})"
-        self.progress.update(self.bars[index], advance=1, **fields)
+        # a screened orientation costs no budget: the bar counts simulated grasps
+        self.progress.update(self.bars[index], advance=0 if record.get("screened") else 1, **fields)
 
     def close(self) -> None:
         """Stop redrawing, leaving the final bars on the terminal."""

@@ -25,7 +25,7 @@ from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import Config, load_config
 from quatgrasp.experiment.execute import execute, simulator_for
 from quatgrasp.experiment.folders import CONFIG_FILE, LOG_FILE, RunFolder
-from quatgrasp.experiment.run_state import RunSession, check_results_version
+from quatgrasp.experiment.run_state import RunSession, check_results_version, simulated_count
 from quatgrasp.experiment.tasks import build_object, rim_points_of
 from quatgrasp.workers import default_jobs, make_executor
 
@@ -106,7 +106,7 @@ def _run(run_dir: Path, prepared: Prepared, salvaged: Sequence[dict[str, Any]], 
     tasks = session.tasks()
     if progress is not None:
         progress.start({task.rim_index: session.budget for task in tasks},
-                       {task.rim_index: len(task.replay) for task in tasks})
+                       {task.rim_index: simulated_count(task.replay) for task in tasks})
     on_record = None if progress is None else (lambda _session, record: progress.update(record))
     try:
         session.open()
