@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import yaml
@@ -35,6 +41,28 @@ def write_sweep(folder: Path, matrix: dict, settings: dict | None = None, name: 
     path = folder / f"{name}.yaml"
     path.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
     return path
+
+
+def kill_sweep_after_its_first_run(sweep: Path, out: Path) -> Path:
+    """Start `quatgrasp sweep` in its own process group (one job), SIGKILL it and its worker once the first
+    run's summary says complete, and return that run's finished log."""
+    from quatgrasp.sweep.spec import load_sweep
+
+    command = [sys.executable, "-m", "quatgrasp", "sweep", str(sweep), "--out", str(out), "--jobs", "1"]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    first = load_sweep(sweep).runs[0].name
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline and process.poll() is None:
+            summary = out / "tiny" / first / "summary.json"
+            if summary.is_file() and json.loads(summary.read_text())["complete"]:
+                break
+            time.sleep(0.05)
+    finally:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait(30)
+    assert process.returncode == -signal.SIGKILL, "the sweep finished before it could be killed"
+    return out / "tiny" / first / "evaluations.mcap"
 
 
 def invoke(*args: str):

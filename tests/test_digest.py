@@ -5,10 +5,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import yaml
@@ -17,7 +13,7 @@ from quatgrasp.experiment.config import config_digest, load_config
 from quatgrasp.experiment.log import read_evaluations
 from quatgrasp.resources import model_path
 from quatgrasp.sweep.spec import load_sweep
-from sweep_helpers import invoke
+from sweep_helpers import invoke, kill_sweep_after_its_first_run
 
 
 def _clone(root: Path) -> Path:
@@ -63,21 +59,7 @@ def test_run_names_do_not_change_with_the_clones_path(tmp_path: Path):
 def test_a_sweep_killed_in_one_clone_resumes_in_another_without_redoing_finished_runs(tmp_path: Path):
     here, there = _clone(tmp_path / "here"), _clone(tmp_path / "there")
     out = tmp_path / "out"
-    command = [sys.executable, "-m", "quatgrasp", "sweep", str(here), "--out", str(out), "--jobs", "1"]
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
-    first = load_sweep(here).runs[0].name
-    deadline = time.monotonic() + 120
-    try:
-        while time.monotonic() < deadline and process.poll() is None:
-            summary = out / "tiny" / first / "summary.json"
-            if summary.is_file() and json.loads(summary.read_text())["complete"]:
-                break
-            time.sleep(0.05)
-    finally:
-        os.killpg(process.pid, signal.SIGKILL)
-        process.wait(30)
-    assert process.returncode == -signal.SIGKILL, "the sweep finished before it could be killed"
-    finished_log = out / "tiny" / first / "evaluations.mcap"
+    finished_log = kill_sweep_after_its_first_run(here, out)
     stamp = finished_log.stat().st_mtime_ns
     shutil.rmtree(tmp_path / "here")                                # the first clone is gone
 

@@ -3,11 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import sys
-import time
 import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
@@ -23,7 +18,7 @@ from quatgrasp.report.sweep_plots import group_axes, success_curve
 from quatgrasp.experiment.folders import RunEntry
 from quatgrasp.sweep.results import verdict, write_junit
 from quatgrasp.sweep.spec import format_override, load_sweep
-from sweep_helpers import comparable_rows, invoke, write_base_config, write_sweep
+from sweep_helpers import comparable_rows, invoke, kill_sweep_after_its_first_run, write_base_config, write_sweep
 
 SCALARS = st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=False, allow_infinity=False), st.booleans(),
                     st.none(), st.text(alphabet=st.characters(blacklist_categories=("Cs", "Cc")), max_size=12))
@@ -271,21 +266,8 @@ def test_killed_sweep_rerun_finishes_without_repeating_completed_runs(tmp_path: 
     # The first run is short, the others long enough to be killed mid-way (one worker runs them in order).
     sweep = write_sweep(tmp_path, {"optimizer.budget": [4, 40, 41]})
     out = tmp_path / "out"
-    command = [sys.executable, "-m", "quatgrasp", "sweep", str(sweep), "--out", str(out), "--jobs", "1"]
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
-    first = load_sweep(sweep).runs[0].name
-    deadline = time.monotonic() + 120
-    try:
-        while time.monotonic() < deadline and process.poll() is None:
-            summary = out / "tiny" / first / "summary.json"
-            if summary.is_file() and json.loads(summary.read_text())["complete"]:
-                break
-            time.sleep(0.05)
-    finally:
-        os.killpg(process.pid, signal.SIGKILL)                              # the sweep and its worker
-        process.wait(30)
-    assert process.returncode == -signal.SIGKILL, "the sweep finished before it could be killed"
-    finished_log = out / "tiny" / first / "evaluations.mcap"
+    finished_log = kill_sweep_after_its_first_run(sweep, out)
+    first = finished_log.parent.name
     stamp = finished_log.stat().st_mtime_ns
     report = invoke("report", out / "tiny", "--json", "--renderer", "matplotlib")     # a killed sweep reports
     assert report.exit_code == 0, report.output
