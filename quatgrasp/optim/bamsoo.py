@@ -165,12 +165,10 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
                 local = regions is not None and regions.centre is not None and counts["tree"] % options.local_every == 0
                 if local:
                     yield from local_step()
-                if ticket.resolved or local:  # the GP has changed: predict again, and look later siblings up again
+                if ticket.resolved or local:  # the GP has changed: predict again
                     mean, std = {}, {}
-                    # a later sibling may be this rotation's antipode (the s3 domain's first split)
-                    known[index + 1:] = state.lookup_many(world[index + 1:])
-                else:  # pending in a batch: a later sibling may be its antipode
-                    known[index + 1:] = state.lookup_many(world[index + 1:])
+                # a later sibling may be this rotation's antipode (the s3 domain's first split), known or pending
+                known[index + 1:] = state.lookup_many(world[index + 1:])
             else:
                 tree.push(Node(cell, gp.real_value(mean[index] - width * std[index]), False))
 

@@ -83,9 +83,8 @@ class SearchState:
 
     def __init__(self, budget: int, rotation: np.ndarray, screen: Screen | None = None) -> None:
         self.budget = budget
-        self.rotation = np.asarray(rotation, dtype=float)
         # rotation * q as a matrix product: column j is rotation * e_j
-        self._left_multiply = quat_multiply(self.rotation, np.eye(4)).T
+        self._left_multiply = quat_multiply(np.asarray(rotation, dtype=float), np.eye(4)).T
         self.screen = screen
         self.history: list[Evaluation] = []
         self.evaluations = 0  # real (simulated) evaluations told so far
@@ -150,7 +149,7 @@ class SearchState:
         if self.screen is not None:
             penalty = self.screen(q.copy())
             if penalty is not None:
-                value = self._checked(float(penalty), q)
+                value = self.checked_value(penalty, q)
                 self._remember(q, value)
                 self.screened += 1
                 self._record(Evaluation(self._take_iteration(), q, value, cell, screened=True))
@@ -173,9 +172,13 @@ class SearchState:
         for item in batch:
             item.ticket.resolve(values[item.proposal.iteration])
 
-    def checked_value(self, value: float, q: np.ndarray) -> float:
+    @staticmethod
+    def checked_value(value: float, q: np.ndarray) -> float:
         """`value` as a float; InputError if it is not finite (f must give every rotation a finite value)."""
-        return self._checked(float(value), q)
+        value = float(value)
+        if not np.isfinite(value):
+            raise InputError(f"objective: f returned a non-finite value ({value}) at quaternion {q.tolist()}")
+        return value
 
     # ---- internals -------------------------------------------------------------------------------------
     def _take_iteration(self) -> int:
@@ -200,9 +203,3 @@ class SearchState:
         self.best_value = max(self.best_value, evaluation.value)
         if self.on_record is not None:
             self.on_record(evaluation)
-
-    @staticmethod
-    def _checked(value: float, q: np.ndarray) -> float:
-        if not np.isfinite(value):
-            raise InputError(f"objective: f returned a non-finite value ({value}) at quaternion {q.tolist()}")
-        return value
