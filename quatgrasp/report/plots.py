@@ -42,6 +42,16 @@ def rim_label(run: RunData, rim_index: int) -> str:
     return f"rim {rim_index} ({', '.join(f'{c:.3f}' for c in point)})"
 
 
+def _label_progress_axes(axes, ylabel: str, title: str) -> None:
+    """Labels, grid and legend of a per-rim-point curve against the evaluation number."""
+    axes.set_xlabel("evaluation (per rim point)")
+    axes.set_ylabel(ylabel)
+    axes.set_title(title)
+    axes.grid(alpha=0.3)
+    if axes.lines:
+        axes.legend(fontsize=8, loc="lower right")
+
+
 def convergence_plot(run: RunData) -> bytes:
     """Best objective found so far against the evaluation number, one line per rim point."""
     figure = Figure(figsize=(7.5, 4.2))
@@ -57,12 +67,7 @@ def convergence_plot(run: RunData) -> bytes:
         if first is not None:
             at = int(np.searchsorted(iterations, first))
             axes.plot(iterations[at], best_so_far[at], "o", color=line.get_color(), markersize=5)
-    axes.set_xlabel("evaluation (per rim point)")
-    axes.set_ylabel("best objective so far")
-    axes.set_title("Convergence (dot: first successful grasp)")
-    axes.grid(alpha=0.3)
-    if axes.lines:
-        axes.legend(fontsize=8, loc="lower right")
+    _label_progress_axes(axes, "best objective so far", "Convergence (dot: first successful grasp)")
     return figure_png(figure)
 
 
@@ -96,13 +101,9 @@ def epsilon_plot(run: RunData) -> bytes:
             continue
         iterations = np.array([int(r["iteration"]) for r in rows])
         axes.step(iterations, epsilons, where="post", label=rim_label(run, rim_index))
-    axes.set_xlabel("evaluation (per rim point)")
-    axes.set_ylabel("epsilon of the best grasp so far")
-    axes.set_title("Grasp quality of the best grasp so far (successful grasps)")
-    axes.grid(alpha=0.3)
-    if axes.lines:
-        axes.legend(fontsize=8, loc="lower right")
-    else:
+    _label_progress_axes(axes, "epsilon of the best grasp so far",
+                         "Grasp quality of the best grasp so far (successful grasps)")
+    if not axes.lines:
         axes.text(0.5, 0.5, "no successful grasp yet", ha="center", va="center", transform=axes.transAxes)
     return figure_png(figure)
 
