@@ -63,6 +63,21 @@ def test_closed_without_mark_is_incomplete(tmp_path: Path) -> None:
     assert read_evaluations(path) == ([record(0, 1, 0.5)], False)
 
 
+def _salvaged_after_every_cut(path: Path, records: list[dict], step: int) -> list[int]:
+    """Cut the log every `step` bytes from its end, as a killed writer would; each torn copy must salvage
+    a prefix of `records` and say it is incomplete. Returns how many each cut salvaged."""
+    data = path.read_bytes()
+    torn = path.with_name("torn.mcap")
+    counts = []
+    for cut in range(len(data) - 1, 0, -step):
+        torn.write_bytes(data[:cut])
+        salvaged, complete = read_evaluations(torn)
+        assert not complete
+        assert salvaged == records[: len(salvaged)]
+        counts.append(len(salvaged))
+    return counts
+
+
 def test_every_truncation_salvages_a_prefix(tmp_path: Path) -> None:
     """A killed writer leaves a torn file; whatever the cut, the complete evaluations before it survive."""
     path = tmp_path / "evaluations.mcap"
@@ -70,15 +85,7 @@ def test_every_truncation_salvages_a_prefix(tmp_path: Path) -> None:
     with EvaluationLog(path, {"name": "x"}) as log:
         for item in records:
             log.write(item)
-    data = path.read_bytes()
-    torn = tmp_path / "torn.mcap"
-    salvaged_counts = []
-    for cut in range(len(data) - 1, 0, -61):
-        torn.write_bytes(data[:cut])
-        salvaged, complete = read_evaluations(torn)
-        assert not complete
-        assert salvaged == records[: len(salvaged)]
-        salvaged_counts.append(len(salvaged))
+    salvaged_counts = _salvaged_after_every_cut(path, records, step=61)
     assert max(salvaged_counts) == len(records) and min(salvaged_counts) == 0
 
 
@@ -282,14 +289,7 @@ def test_scene_log_is_crash_safe(tmp_path: Path, scene_config: dict, scene) -> N
     with EvaluationLog(path, scene_config, scene=scene) as log:
         for item in records:
             log.write(item)
-    data = path.read_bytes()
-    torn = tmp_path / "torn.mcap"
-    counts = []
-    for cut in range(len(data) - 1, 0, -997):
-        torn.write_bytes(data[:cut])
-        salvaged, complete = read_evaluations(torn)
-        assert not complete and salvaged == records[: len(salvaged)]
-        counts.append(len(salvaged))
+    counts = _salvaged_after_every_cut(path, records, step=997)
     assert max(counts) == len(records) and min(counts) == 0
 
 
