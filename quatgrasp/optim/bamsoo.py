@@ -29,7 +29,7 @@ import numpy as np
 from quatgrasp.geometry.cells import center_child_index
 from quatgrasp.optim.gp import KERNELS, WARPS, GaussianProcess
 from quatgrasp.optim.local import TrustRegions
-from quatgrasp.optim.registry import SpaceOptions, is_number, is_positive_int, register
+from quatgrasp.optim.registry import BadOption, SpaceOptions, is_number, is_positive_int, register
 from quatgrasp.optim.state import SearchState
 from quatgrasp.optim.tree import Expansion, Node, PartitionTree, check_tree_options, optimistic_search
 
@@ -63,29 +63,29 @@ class BamsooOptions(SpaceOptions):
         super().__post_init__()
         check_tree_options(self.split, self.h_max)
         if self.kernel not in KERNELS:
-            raise ValueError(f"kernel: unknown kernel '{self.kernel}' (expected one of {', '.join(KERNELS)})")
+            raise BadOption("kernel", f"unknown kernel '{self.kernel}' (expected one of {', '.join(KERNELS)})")
         if not (is_number(self.eta) and 0 < self.eta < 1):
-            raise ValueError(f"eta: must be a number in (0, 1), got {self.eta!r}")
+            raise BadOption("eta", f"must be a number in (0, 1), got {self.eta!r}")
         if not (is_number(self.kappa) and self.kappa > 0):
-            raise ValueError(f"kappa: must be a positive number, got {self.kappa!r}")
+            raise BadOption("kappa", f"must be a positive number, got {self.kappa!r}")
         if not (is_number(self.jitter) and 0 < self.jitter < 1):
-            raise ValueError(f"jitter: must be a number in (0, 1), got {self.jitter!r}")
+            raise BadOption("jitter", f"must be a number in (0, 1), got {self.jitter!r}")
         if not is_positive_int(self.max_nodes_per_evaluation):
-            raise ValueError(f"max_nodes_per_evaluation: expected a positive integer, "
+            raise BadOption("max_nodes_per_evaluation", f"expected a positive integer, "
                              f"got {self.max_nodes_per_evaluation!r}")
         if self.warp not in WARPS:
-            raise ValueError(f"warp: unknown warp {self.warp!r} (expected one of {', '.join(WARPS)})")
+            raise BadOption("warp", f"unknown warp {self.warp!r} (expected one of {', '.join(WARPS)})")
         grid = self.kappa_grid
         if not (isinstance(grid, (list, tuple)) and all(is_number(k) and k > 0 for k in grid)):
-            raise ValueError(f"kappa_grid: expected a list of positive numbers, got {grid!r}")
+            raise BadOption("kappa_grid", f"expected a list of positive numbers, got {grid!r}")
         object.__setattr__(self, "kappa_grid", tuple(float(k) for k in grid))  # a YAML list, hashable
         if not is_positive_int(self.refit_every):
-            raise ValueError(f"refit_every: expected a positive integer, got {self.refit_every!r}")
+            raise BadOption("refit_every", f"expected a positive integer, got {self.refit_every!r}")
         if not (self.local_every == 0 or is_positive_int(self.local_every)):
-            raise ValueError(f"local_every: expected 0 (no trust regions) or a positive integer, "
+            raise BadOption("local_every", f"expected 0 (no trust regions) or a positive integer, "
                              f"got {self.local_every!r}")
         if not (is_number(self.local_length_deg) and 0 < self.local_length_deg <= 90):
-            raise ValueError(f"local_length_deg: must be a number in (0, 90], got {self.local_length_deg!r}")
+            raise BadOption("local_length_deg", f"must be a number in (0, 90], got {self.local_length_deg!r}")
 
 
 @register("bamsoo", BamsooOptions, max_budget=20_000,

@@ -22,7 +22,7 @@ from scipy.optimize import direct
 
 from quatgrasp.geometry.cells import root_cell
 from quatgrasp.geometry.s3 import from_hyperspherical
-from quatgrasp.optim.registry import SpaceOptions, register
+from quatgrasp.optim.registry import BadOption, SpaceOptions, register
 from quatgrasp.optim.state import BudgetExhausted, SearchState
 from quatgrasp.optim.tree import Expansion
 
@@ -36,7 +36,7 @@ class DirectOptions(SpaceOptions):
     def __post_init__(self) -> None:
         super().__post_init__()
         if not isinstance(self.locally_biased, bool):
-            raise ValueError(f"locally_biased: expected true or false, got {self.locally_biased!r}")
+            raise BadOption("locally_biased", f"expected true or false, got {self.locally_biased!r}")
 
 
 class _Stop(Exception):

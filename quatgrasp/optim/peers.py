@@ -19,7 +19,7 @@ import numpy as np
 
 from quatgrasp.geometry.s3 import canonicalize, from_uniform_cube, quat_multiply, random_quaternions
 from quatgrasp.geometry.so3 import rotation_vector_quaternions
-from quatgrasp.optim.registry import SpaceOptions, is_number, is_positive_int, register
+from quatgrasp.optim.registry import BadOption, SpaceOptions, is_number, is_positive_int, register
 from quatgrasp.optim.state import BudgetExhausted, SearchState
 from quatgrasp.optim.tree import Expansion
 
@@ -34,7 +34,7 @@ class TpeOptions(SpaceOptions):
     def __post_init__(self) -> None:
         super().__post_init__()
         if not is_positive_int(self.startup_trials):
-            raise ValueError(f"startup_trials: expected a positive integer, got {self.startup_trials!r}")
+            raise BadOption("startup_trials", f"expected a positive integer, got {self.startup_trials!r}")
 
 
 @register("tpe", TpeOptions, max_budget=5_000, batch="the next trials (Optuna's constant liar for pending ones)",
@@ -78,10 +78,10 @@ class CmaesOptions(SpaceOptions):
     def __post_init__(self) -> None:
         super().__post_init__()
         if not (is_number(self.sigma) and 0 < self.sigma <= math.pi):
-            raise ValueError(f"sigma: must be a number in (0, pi], got {self.sigma!r}")
+            raise BadOption("sigma", f"must be a number in (0, pi], got {self.sigma!r}")
         if not (isinstance(self.population, int) and not isinstance(self.population, bool)
                 and (self.population == 0 or self.population >= 2)):
-            raise ValueError(f"population: expected 0 (the default) or an integer >= 2, got {self.population!r}")
+            raise BadOption("population", f"expected 0 (the default) or an integer >= 2, got {self.population!r}")
 
 
 @register("cmaes", CmaesOptions, max_budget=200_000, batch="at most one generation", extra="peers",

@@ -23,6 +23,14 @@ from quatgrasp.geometry.cells import DOMAINS
 Search = Callable[..., Generator[None, None, None]]
 
 
+class BadOption(ValueError):
+    """Raised by an options dataclass for a bad value: which option, and what is wrong with it."""
+
+    def __init__(self, option: str, detail: str) -> None:
+        super().__init__(f"{option}: {detail}")
+        self.option, self.detail = option, detail
+
+
 class OptionError(InputError):
     """A method option is unknown or has a bad value; `method` and `option` name it."""
 
@@ -40,7 +48,7 @@ class SpaceOptions:
 
     def __post_init__(self) -> None:
         if self.domain not in DOMAINS:
-            raise ValueError(f"domain: unknown domain {self.domain!r} (expected one of {', '.join(DOMAINS)})")
+            raise BadOption("domain", f"unknown domain {self.domain!r} (expected one of {', '.join(DOMAINS)})")
 
 
 @dataclass(frozen=True)
@@ -99,12 +107,8 @@ def build_options(method: str, options: dict[str, Any]) -> SpaceOptions:
             raise OptionError(method, name, f"unknown option '{name}' (expected one of {', '.join(known)})")
     try:
         return spec.options(**options)
-    except (TypeError, ValueError) as error:
-        text = str(error)
-        name, _, detail = text.partition(": ")
-        if name in known and detail:
-            raise OptionError(method, name, detail) from None
-        raise OptionError(method, "?", text) from None
+    except BadOption as error:
+        raise OptionError(method, error.option, error.detail) from None
 
 
 def check_budget(method: str, budget: Any) -> int:

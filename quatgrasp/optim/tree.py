@@ -17,6 +17,7 @@ from collections.abc import Callable, Generator
 from dataclasses import dataclass
 
 from quatgrasp.geometry.cells import SPLITS, Cell, root_cell
+from quatgrasp.optim.registry import BadOption
 from quatgrasp.optim.state import BudgetExhausted, SearchState
 
 Expansion = Generator[None, None, None]
@@ -39,11 +40,11 @@ def depth_limit(h_max: str | int) -> Callable[[int], int]:
 
 
 def check_tree_options(split: str, h_max: str | int) -> None:
-    """ValueError naming `split` or `h_max` if either is not a known value."""
+    """BadOption naming `split` or `h_max` if either is not a known value."""
     if split not in SPLITS:
-        raise ValueError(f"split: unknown split '{split}' (expected one of {', '.join(SPLITS)})")
+        raise BadOption("split", f"unknown split '{split}' (expected one of {', '.join(SPLITS)})")
     if not (h_max == "sqrt" or (isinstance(h_max, int) and not isinstance(h_max, bool) and h_max > 0)):
-        raise ValueError(f"h_max: expected 'sqrt' or a positive integer, got {h_max!r}")
+        raise BadOption("h_max", f"expected 'sqrt' or a positive integer, got {h_max!r}")
 
 
 class PartitionTree:
