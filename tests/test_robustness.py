@@ -248,20 +248,44 @@ def test_resume_keeps_a_finished_rim_points_study_and_makes_the_missing_one(gobl
         [studies[0]["success_rate"], studies[1]["success_rate"]]
 
 
-def test_trials_zero_disables_the_study(sdh_box):
-    from quatgrasp.experiment.tasks import robustness_record
+def _stage_here(config, records, simulator):
+    """Run a robustness stage's requests on `simulator` in this process; its record."""
+    from quatgrasp.experiment.tasks import answer, robustness_stage
 
+    stage = robustness_stage(config, 0, np.array(SQUARE[0]), records)
+    answers = None
+    try:
+        while True:
+            answers = [answer(request, simulator) for request in stage.send(answers)]
+    except StopIteration as stop:
+        return stop.value
+
+
+def test_trials_zero_disables_the_study(sdh_box):
     config = {"optimizer": {"seed": 0}, "robustness": {"trials": 0, "position_noise": 0.005,
                                                        "angle_noise_deg": 5.0, "friction_scale": 0.3,
                                                        "candidates": 5, "candidate_trials": 3,
                                                        "candidate_separation_deg": 15.0}}
     records = [{"iteration": 1, "objective": 1.0, "quaternion": PALM_DOWN.tolist(), "status": "object_slipped",
                 "epsilon": 0.0}]
-    assert robustness_record(config, 0, np.array(SQUARE[0]), records, sdh_box) is None
+    assert _stage_here(config, records, sdh_box) is None
     config["robustness"]["trials"] = 2
-    study = robustness_record(config, 0, np.array(SQUARE[0]), records, sdh_box)
+    study = _stage_here(config, records, sdh_box)
     assert study["trials"] == 2 and study["best_iteration"] == 1 and len(study["samples"]) == 2
     assert study["recommended"] == 0 and [c["trials"] for c in study["candidates"]] == [2]  # one: not ranked
+
+
+def test_a_study_split_into_parts_is_the_whole_study(sdh_box):
+    from quatgrasp.analysis.robustness import join_parts
+
+    whole = perturbation_trials(sdh_box, SQUARE[0], PALM_DOWN, trials=7, seed=11)
+    parts = [perturbation_trials(sdh_box, SQUARE[0], PALM_DOWN, trials=7, seed=11, part=part)
+             for part in ((0, 3), (3, 3), (3, 7))]
+    joined = join_parts(parts)
+    assert [part.trials for part in parts] == [3, 0, 4]
+    assert joined.to_dict() == whole.to_dict()
+    with pytest.raises(ValueError, match="part"):
+        perturbation_trials(sdh_box, SQUARE[0], PALM_DOWN, trials=7, seed=11, part=(5, 8))
 
 
 @pytest.mark.parametrize(("override", "message"), [

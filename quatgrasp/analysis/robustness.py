@@ -21,6 +21,7 @@ after a study is bit-identical to one before it (GraspSimulator resets its data 
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -138,11 +139,13 @@ def perturbed_geoms(sim) -> np.ndarray:
 
 
 def perturbation_trials(sim, rim_point, q, trials: int = 50, position_noise: float = 0.005,
-                        angle_noise_deg: float = 5.0, friction_scale: float = 0.3, seed: int = 0
-                        ) -> RobustnessResult:
+                        angle_noise_deg: float = 5.0, friction_scale: float = 0.3, seed: int = 0,
+                        part: tuple[int, int] | None = None) -> RobustnessResult:
     """Simulate grasp (rim_point, q) `trials` times under pose and friction noise; deterministic in `seed`.
 
-    `sim` is a GraspSimulator; its model's friction is restored exactly after each trial.
+    `sim` is a GraspSimulator; its model's friction is restored exactly after each trial. `part=(start,
+    stop)` simulates only those trials of the same draws, so a study can be split across workers:
+    `join_parts` of its parts in order is the whole study, bit for bit.
     """
     _check(trials, position_noise, angle_noise_deg, friction_scale)
     rim, quat = checked_pose(rim_point, q)
@@ -150,13 +153,18 @@ def perturbation_trials(sim, rim_point, q, trials: int = 50, position_noise: flo
     offsets = uniform_ball(rng, trials, float(position_noise))
     rotations = uniform_ball(rng, trials, float(np.deg2rad(angle_noise_deg)))
     factors = rng.uniform(1.0 - friction_scale, 1.0 + friction_scale, trials)
+    start, stop = part if part is not None else (0, trials)
+    if not 0 <= start <= stop <= trials:
+        raise ValueError(f"part: expected 0 <= start <= stop <= {trials}, got {part!r}")
+    offsets, rotations, factors = offsets[start:stop], rotations[start:stop], factors[start:stop]
     orientations = quat_multiply(rotation_vector_quaternions(rotations), quat)
 
     model = sim.model
     geoms = perturbed_geoms(sim)
     nominal_friction = model.geom_friction.copy()
-    statuses, epsilons, local = [], np.empty(trials), np.zeros(trials, dtype=bool)
-    for trial in range(trials):
+    count = stop - start
+    statuses, epsilons, local = [], np.empty(count), np.zeros(count, dtype=bool)
+    for trial in range(count):
         model.geom_friction[geoms] = nominal_friction[geoms] * factors[trial]
         try:
             result = sim.evaluate(rim + offsets[trial], orientations[trial])
@@ -165,5 +173,17 @@ def perturbation_trials(sim, rim_point, q, trials: int = 50, position_noise: flo
         statuses.append(result.status)
         epsilons[trial] = result.epsilon
         local[trial] = bool(result.rim_local)
-    return RobustnessResult(trials, float(position_noise), float(angle_noise_deg), float(friction_scale), int(seed),
+    return RobustnessResult(count, float(position_noise), float(angle_noise_deg), float(friction_scale), int(seed),
                             tuple(statuses), epsilons, local, offsets, rotations, factors)
+
+
+def join_parts(parts: Sequence[RobustnessResult]) -> RobustnessResult:
+    """One study from its consecutive parts (`perturbation_trials(..., part=...)`), in trial order."""
+    first = parts[0]
+    return RobustnessResult(sum(part.trials for part in parts), first.position_noise, first.angle_noise_deg,
+                            first.friction_scale, first.seed, tuple(s for part in parts for s in part.statuses),
+                            np.concatenate([part.epsilons for part in parts]),
+                            np.concatenate([part.rim_local for part in parts]),
+                            np.concatenate([part.position_offsets for part in parts]),
+                            np.concatenate([part.rotation_vectors for part in parts]),
+                            np.concatenate([part.friction_factors for part in parts]))
