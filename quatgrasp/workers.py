@@ -307,6 +307,7 @@ class LocalExecutor(_Base):
             for worker in {id(by_handle[handle]): by_handle[handle] for handle in ready}.values():
                 finished = self._read(worker, on_message)
                 if finished is not None:
+                    self._dispatch()  # the freed worker starts its next unit while the caller handles this one
                     yield finished
 
     def _read(self, worker: _Process, on_message: OnMessage | None) -> tuple[int, Any] | None:

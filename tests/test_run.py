@@ -47,10 +47,15 @@ def invoke(*args: str):
     return CliRunner().invoke(app, list(args), catch_exceptions=False)
 
 
+def in_rim_order(records: list[dict]) -> list[dict]:
+    """Records in (rim, iteration) order: a log interleaves the rim points' searches, which run side by side."""
+    return sorted(records, key=lambda record: (record["rim_index"], record["iteration"]))
+
+
 def comparable(records: list[dict]) -> list[dict]:
     """Records in (rim, iteration) order without their timings."""
-    ordered = sorted(records, key=lambda record: (record["rim_index"], record["iteration"]))
-    return [{key: value for key, value in record.items() if key not in TIMING_KEYS} for record in ordered]
+    return [{key: value for key, value in record.items() if key not in TIMING_KEYS}
+            for record in in_rim_order(records)]
 
 
 def test_run_logs_every_evaluation_readable_by_the_plain_reader(goblet_config: Path, tmp_path: Path) -> None:
@@ -240,7 +245,10 @@ def test_killed_run_is_incomplete_and_resumes_to_the_uninterrupted_result(goblet
     process.wait()
     salvaged, complete = read_evaluations(run_dir / "evaluations.mcap")
     assert not complete and 10 <= len(salvaged) < 2 * budget
-    assert comparable(salvaged) == expected[: len(salvaged)]
+    for rim in {record["rim_index"] for record in expected}:  # the rim points' searches run side by side
+        salvaged_here = [record for record in comparable(salvaged) if record["rim_index"] == rim]
+        expected_here = [record for record in expected if record["rim_index"] == rim]
+        assert salvaged_here == expected_here[: len(salvaged_here)]
 
     result = invoke("run", "--resume", str(run_dir), "--jobs", "1")
     assert result.exit_code == 0, result.stderr
@@ -275,7 +283,9 @@ def test_a_worker_killed_during_a_run_costs_only_its_task(goblet_config: Path, t
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                env={**os.environ, "CI": "1"})
     _wait_for_records(out, process, at_least=6)
-    workers = _worker_processes(process.pid)
+    deadline = time.monotonic() + 60  # the parent logs screened orientations before the workers are up
+    while len(workers := _worker_processes(process.pid)) < 2 and time.monotonic() < deadline:
+        time.sleep(0.01)
     assert len(workers) == 2
     os.kill(workers[0], signal.SIGKILL)                                 # mid-search: both rim points running
     stdout, stderr = process.communicate(timeout=300)
@@ -346,9 +356,7 @@ def test_resume_salvages_the_file_of_a_killed_resume_too(goblet_config: Path, tm
     assert result.exit_code == 0, result.stderr
     records, complete = read_evaluations(run_dir / "evaluations.mcap")
     assert complete and comparable(records) == comparable(full)
-    def by_key(rs: list[dict]) -> list[dict]:
-        return sorted(rs, key=lambda record: (record["rim_index"], record["iteration"]))
-    assert by_key(records) == by_key(full)  # timings too: every record was replayed, none re-simulated
+    assert in_rim_order(records) == in_rim_order(full)  # timings too: every record was replayed, none re-simulated
     assert not (run_dir / "evaluations.mcap.resuming").exists()
 
 
@@ -370,7 +378,8 @@ def test_resume_of_a_run_killed_after_its_last_study_completes_the_log(goblet_co
     result = invoke("run", "--resume", str(run_dir), "--jobs", "1")
     assert result.exit_code == 0, result.stderr
     resumed, complete = read_evaluations(log_path)
-    assert complete and resumed == records and read_robustness(log_path) == studies
+    assert complete and in_rim_order(resumed) == in_rim_order(records)  # timings too: replayed
+    assert read_robustness(log_path) == studies
     summary = json.loads((run_dir / "summary.json").read_text())
     reported = load_run(run_dir)
     assert summary["complete"] and reported.complete and reported.summary == summary and not reported.notes

@@ -318,6 +318,11 @@ def _killed_log(folder: Path, records: list[dict], studies: list[dict]) -> None:
             log.write_robustness(study)
 
 
+def in_rim_order(records: list[dict]) -> list[dict]:
+    """Records in (rim, iteration) order: a log interleaves the rim points' searches, which run side by side."""
+    return sorted(records, key=lambda record: (record["rim_index"], record["iteration"]))
+
+
 def test_a_sweep_resuming_fully_salvaged_runs_completes_their_logs(tmp_path: Path):
     from quatgrasp.report.data import load_run
 
@@ -332,14 +337,16 @@ def test_a_sweep_resuming_fully_salvaged_runs_completes_their_logs(tmp_path: Pat
     _killed_log(folder, records, studies)        # killed after the last study: nothing is left to do
     result = invoke("sweep", sweep, "--out", tmp_path / "out", "--jobs", "1")
     assert result.exit_code == 0, result.output
-    assert read_evaluations(log_path) == (records, True) and read_robustness(log_path) == studies
+    resumed, complete = read_evaluations(log_path)
+    assert complete and in_rim_order(resumed) == in_rim_order(records) and read_robustness(log_path) == studies
     summary = json.loads((folder / "summary.json").read_text())
     reported = load_run(folder)
     assert summary["complete"] and reported.complete and reported.summary == summary
 
     _killed_log(folder, records, studies[:1])    # killed before rim 1's study: it is made, not skipped
     assert invoke("sweep", sweep, "--out", tmp_path / "out", "--jobs", "1").exit_code == 0
-    assert read_evaluations(log_path) == (records, True)
+    resumed, complete = read_evaluations(log_path)
+    assert complete and in_rim_order(resumed) == in_rim_order(records)
     assert [{k: v for k, v in study.items() if k != "wall_time_s"} for study in read_robustness(log_path)] == [
         {k: v for k, v in study.items() if k != "wall_time_s"} for study in studies]
     assert all(rim["robustness"] for rim in json.loads((folder / "summary.json").read_text())["rim_points"])

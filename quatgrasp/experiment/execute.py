@@ -1,40 +1,50 @@
 """Run the rim points of one or more runs on an executor: the one path under `quatgrasp run` and `sweep`.
 
-Every rim point still to search becomes one unit of work (`run_rim_job`) on a `quatgrasp.workers`
-executor: in this process, local worker processes or a Dask cluster. The unit reuses its worker's
-simulator for the same object, gripper and sim settings (across rim points and runs), and streams each
-new evaluation record to this process, which alone writes every run's log (`RunSession`). A rim point whose
-whole budget was salvaged from the log is a unit too: it replays without simulating, which checks that
-the log belongs to this config (the optimiser must ask for exactly the logged orientations).
+This process holds every rim point's search (`rim_search`, with its optimiser) and writes every run's log
+(`RunSession`); the workers only simulate. Each grasp a search asks for, and each part of a perturbation
+study, is one unit of work on a `quatgrasp.workers` executor (this process, local worker processes or a
+Dask cluster), so every worker stays busy whatever the number of rim points: a search's batch
+(`optimizer.batch`) spreads over the workers, and several searches run side by side. A search is told its
+batch in proposal order once the whole batch is back, so the records depend on the seed and the batch
+size, never on the number of workers or on which finished first. A unit reuses its worker's simulator for
+the same object, gripper and sim settings (`simulator_key`). A rim point whose whole budget was salvaged
+from the log replays here without simulating, which checks that the log belongs to this config (the
+optimiser must ask for exactly the logged orientations).
 """
 
 from __future__ import annotations
 
+import collections
 import copy
-import dataclasses
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from quatgrasp.experiment.config import PATH_KEYS, config_digest
 from quatgrasp.experiment.run_state import RunSession
-from quatgrasp.experiment.tasks import RimOutcome, RimTask, build_simulator, run_rim_task
+from quatgrasp.experiment.tasks import Request, RimSearch, answer, build_simulator, rim_search
 from quatgrasp.resources import models_dir
 from quatgrasp.workers import Executor, Worker, cached
 
 #: The config sections a simulator depends on: configs sharing them share one simulator per worker.
 SIMULATOR_SECTIONS = ("object", "gripper", "sim")
 
-__all__ = ["RimJob", "SIMULATOR_SECTIONS", "execute", "localize_paths", "run_rim_job", "simulator_for",
-           "simulator_key"]
+#: Units kept out per worker before the next session starts: enough that a worker never waits for the
+#: parent to tell a batch and ask the next.
+UNITS_PER_WORKER = 2
+
+__all__ = ["SIMULATOR_SECTIONS", "UNITS_PER_WORKER", "WorkUnit", "execute", "localize_paths", "perform",
+           "simulator_for", "simulator_key"]
 
 
 @dataclass(frozen=True)
-class RimJob:
-    """A rim task and where the submitting machine keeps the bundled models (a worker's may be elsewhere)."""
+class WorkUnit:
+    """One request of a rim search with what a worker needs to build its simulator."""
 
-    task: RimTask
+    request: Request
+    config: dict[str, Any]
+    simulator_key: str
     bundled_models: str
 
 
@@ -75,41 +85,80 @@ def localize_paths(config: dict[str, Any], bundled_models: str) -> dict[str, Any
     return moved
 
 
-def run_rim_job(job: RimJob, worker: Worker) -> RimOutcome:
-    """Search one rim point on a worker with its cached simulator, streaming each new record."""
-    config = localize_paths(job.task.config, job.bundled_models)
-    simulator = worker.cached(simulator_key(config), lambda: build_simulator(config))
-    return run_rim_task(dataclasses.replace(job.task, config=config), emit=worker.emit, simulator=simulator)
+def perform(unit: WorkUnit, worker: Worker) -> Any:
+    """A work unit on a worker, with the worker's cached simulator for the unit's config."""
+    simulator = worker.cached(unit.simulator_key,
+                              lambda: build_simulator(localize_paths(unit.config, unit.bundled_models)))
+    return answer(unit.request, simulator)
+
+
+@dataclass
+class _Search:
+    """A running rim search: its generator, its session, and the answers of its outstanding requests."""
+
+    generator: RimSearch
+    session: RunSession
+    config: dict[str, Any]
+    key: str
+    answers: list[Any] = field(default_factory=list)
+    waiting: int = 0
 
 
 def execute(sessions: Sequence[RunSession], executor: Executor,
             on_record: Callable[[RunSession, dict[str, Any]], None] | None = None,
             on_done: Callable[[RunSession], None] | None = None,
             on_start: Callable[[int], None] | None = None) -> None:
-    """Search every rim point of `sessions` still to do on `executor`, writing records as they stream in.
+    """Search every rim point of `sessions` still to do on `executor`, writing records as they are told.
 
-    Units go out session by session, so runs finish in order. `on_record(session, record)` follows each
-    new record into its log, `on_done(session)` each session once its rim points all have their outcome
-    (the caller finishes it), `on_start(units)` says how many units go out. An error or
-    Ctrl-C propagates at once; the caller finishes the sessions (their logs close incomplete).
+    Sessions start in order, each with all its rim points, whenever fewer than `UNITS_PER_WORKER` units
+    per worker are out, so runs finish in order and the workers never wait for the next batch of one
+    search. `on_record(session, record)` follows each new record into its log, `on_done(session)` each
+    session once its rim points all have their outcome (the caller finishes it), `on_start(count)` says
+    how many rim points are to search. An error or Ctrl-C propagates at once; the caller finishes the
+    sessions (their logs close incomplete).
     """
-    jobs: list[RimJob] = []
-    owners: list[RunSession] = []
-    bundled = str(models_dir())
-    for session in sessions:
-        for task in session.tasks():
-            jobs.append(RimJob(task, bundled))
-            owners.append(session)
+    waiting_sessions = collections.deque(session for session in sessions if session.tasks())
     if on_start is not None:
-        on_start(len(jobs))
+        on_start(sum(len(session.tasks()) for session in waiting_sessions))
+    bundled = str(models_dir())
+    units: dict[int, tuple[_Search, int]] = {}
 
-    def on_message(index: int, record: dict[str, Any]) -> None:
-        owners[index].log_record(record)
-        if on_record is not None:
-            on_record(owners[index], record)
+    def emit_for(session: RunSession) -> Callable[[dict[str, Any]], None]:
+        def emit(record: dict[str, Any]) -> None:
+            session.log_record(record)
+            if on_record is not None:
+                on_record(session, record)
+        return emit
 
-    for index, outcome in executor.map_unordered(run_rim_job, jobs, on_message):
-        session = owners[index]
-        session.accept(outcome)
-        if session.done and on_done is not None:
-            on_done(session)
+    def advance(search: _Search, answers: list[Any] | None) -> None:
+        """Send the search its answers and submit what it asks next, or finish its rim point."""
+        try:
+            requests = search.generator.send(answers)
+        except StopIteration as stop:
+            search.session.finish_rim(stop.value)
+            if search.session.done and on_done is not None:
+                on_done(search.session)
+            return
+        search.answers, search.waiting = [None] * len(requests), len(requests)
+        for slot, request in enumerate(requests):
+            job = executor.submit(perform, WorkUnit(request, search.config, search.key, bundled))
+            units[job] = (search, slot)
+
+    def start_sessions() -> None:
+        while waiting_sessions and len(units) < UNITS_PER_WORKER * executor.workers:
+            session = waiting_sessions.popleft()
+            session.open()
+            for task in session.tasks():
+                key = simulator_key(task.config)  # once per rim point: it hashes the files of user meshes
+                simulator = cached(key, lambda task=task: build_simulator(task.config))  # for prechecks
+                search = _Search(rim_search(task, simulator, emit_for(session)), session, task.config, key)
+                advance(search, None)
+
+    start_sessions()
+    for job, result in executor.results():
+        search, slot = units.pop(job)
+        search.answers[slot] = result
+        search.waiting -= 1
+        if search.waiting == 0:
+            advance(search, search.answers)
+        start_sessions()

@@ -1,18 +1,19 @@
-"""The unit of work of a run: one rim point's whole search, picklable so processes and Dask can run it.
+"""One rim point's search and robustness stage, as a generator of the simulations it needs.
 
-`run_rim_task` builds the object, the gripper and the simulator once, then asks the optimiser for
-orientations and tells it their values. Evaluations already in the log (`replay`) are told from the log
+`rim_search` asks the optimiser for orientations and tells it their values. It does not simulate: it
+yields the grasps it needs (a batch at a time) and is sent their results, so `execute` can spread the
+grasps of every rim point over all workers. Evaluations already in the log (`replay`) are told from the log
 instead of being simulated again, after checking that the optimiser asks for exactly the logged quaternion:
 the optimiser is deterministic, so a fresh one told the logged values retraces the interrupted search and
-then continues where it stopped.
-After the search the best grasp is re-simulated under perturbation (config `robustness`), unless the log
-already holds that study for the same grasp and settings.
+then continues where it stopped. After the search its candidates are re-ranked and the recommended grasp is
+re-simulated under perturbation (config `robustness`), unless the log already holds that study for the
+same grasps and settings. `answer` does one yielded request's work on a simulator (a worker's).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -106,21 +107,59 @@ def cell_record(cell) -> dict[str, Any] | None:
             "upper": [float(value) for value in cell.upper]}
 
 
-def run_rim_task(task: RimTask, emit: Callable[[dict[str, Any]], None] | None = None,
-                 simulator=None) -> RimOutcome:
-    """Search one rim point to the config's budget; `emit` gets each new (not replayed) record at once.
+@dataclass(frozen=True)
+class GraspRequest:
+    """Simulate one grasp: the rim point and orientation; answered by the GraspResult's dict."""
 
-    The optimiser asks for `optimizer.batch` orientations at a time; each is answered from the log when the
-    log holds its iteration (after checking it is the same orientation), else simulated. With
-    `optimizer.screen`, an orientation whose open hand already collides is answered by the simulator's
-    precheck and logged with `screened: true`, without spending budget. `simulator` may be passed to reuse
-    one already built for this config (same process).
+    rim_point: tuple[float, ...]
+    quaternion: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class TrialsRequest:
+    """Simulate trials `part` of a perturbation study of one grasp; answered by a RobustnessResult."""
+
+    rim_point: tuple[float, ...]
+    quaternion: tuple[float, ...]
+    trials: int
+    seed: int
+    noise: tuple[tuple[str, float], ...]
+    part: tuple[int, int]
+
+
+Request = GraspRequest | TrialsRequest
+#: What a rim search yields (the work it waits for) and is sent back (the answers, in the same order).
+RimSearch = Generator[list[Request], list[Any], RimOutcome]
+
+
+def answer(request: Request, simulator) -> Any:
+    """Do one request's work on `simulator` (a worker's, for the request's config)."""
+    from quatgrasp.analysis.robustness import perturbation_trials
+
+    rim_point = np.asarray(request.rim_point, dtype=float)
+    quaternion = np.asarray(request.quaternion, dtype=float)
+    if isinstance(request, GraspRequest):
+        return simulator.evaluate(rim_point, quaternion).to_dict()
+    return perturbation_trials(simulator, rim_point, quaternion, trials=request.trials, seed=request.seed,
+                               part=request.part, **dict(request.noise))
+
+
+def rim_search(task: RimTask, simulator, emit: Callable[[dict[str, Any]], None] | None = None) -> RimSearch:
+    """One rim point's search to the config's budget, then its robustness stage, as a generator of work.
+
+    It yields the simulations it needs next (a batch of `optimizer.batch` grasps, or the parts of a
+    perturbation study) and is sent their answers in the same order, so whoever drives it may spread them
+    over workers: the search depends only on the answers, never on where or when they were computed.
+    `simulator` is this process's, for prechecks only (screening). Each orientation is answered from the
+    log when the log holds its iteration (after checking it is the same orientation); with
+    `optimizer.screen`, one whose open hand already collides is answered by the precheck and logged with
+    `screened: true`, without spending budget. `emit` gets each new (not replayed) record once it is told,
+    in iteration order. Returns (as StopIteration's value) the RimOutcome.
     """
     from quatgrasp.optim import create_optimizer
 
     started = time.perf_counter()
     config = task.config
-    simulator = simulator if simulator is not None else build_simulator(config)
     rim_point = np.asarray(task.rim_point, dtype=float)
     logged = {record["iteration"]: record for record in task.replay}
     outcome = RimOutcome(task.rim_index, tuple(task.rim_point))
@@ -171,20 +210,24 @@ def run_rim_task(task: RimTask, emit: Callable[[dict[str, Any]], None] | None = 
     optimizer = create_optimizer(settings["method"], budget=settings["budget"], seed=settings["seed"],
                                  screen=screen if settings["screen"] else None, callback=on_record,
                                  **settings["options"])
+    point = tuple(float(value) for value in rim_point)
     while proposals := optimizer.ask(settings["batch"]):
-        for proposal in proposals:
-            record = replayed(proposal.iteration, proposal.quaternion, screened=False)
-            new = record is None
-            if new:
-                result = simulator.evaluate(rim_point, proposal.quaternion).to_dict()
-                record = evaluation_record(task.rim_index, rim_point, proposal.iteration, proposal.quaternion,
-                                           proposal.cell, result)
+        records = [replayed(proposal.iteration, proposal.quaternion, screened=False) for proposal in proposals]
+        missing = [index for index, record in enumerate(records) if record is None]
+        if missing:
+            results = yield [GraspRequest(point, tuple(float(v) for v in proposals[index].quaternion))
+                             for index in missing]
+            for index, result in zip(missing, results):
+                proposal = proposals[index]
+                records[index] = evaluation_record(task.rim_index, rim_point, proposal.iteration,
+                                                   proposal.quaternion, proposal.cell, result)
+        for index, (proposal, record) in enumerate(zip(proposals, records)):
             optimizer.tell(proposal, float(record["objective"]))
-            keep(record, new)
+            keep(record, new=index in missing)
     outcome.screen_limit_reached = optimizer.screen_limit_reached
     outcome.wall_time_s = time.perf_counter() - started
-    outcome.robustness = robustness_record(config, task.rim_index, rim_point, outcome.records, simulator,
-                                           logged=task.robustness)
+    outcome.robustness = yield from robustness_stage(config, task.rim_index, rim_point, outcome.records,
+                                                     logged=task.robustness)
     return outcome
 
 
@@ -221,20 +264,33 @@ def _same_study(logged: dict[str, Any], seed: int, candidates: Sequence[dict[str
             and all(logged.get(key) == settings[key] for key in ("trials", *NOISE_KEYS)))
 
 
-def robustness_record(config: dict[str, Any], rim_index: int, rim_point: np.ndarray,
-                      records: Sequence[dict[str, Any]], simulator,
-                      logged: dict[str, Any] | None = None) -> dict[str, Any] | None:
+#: Trials per unit of work in a perturbation study, so a study's trials spread over the workers.
+TRIALS_PER_PART = 10
+
+
+def study_requests(rim_point: Sequence[float], quaternion: Sequence[float], trials: int, seed: int,
+                   noise: dict[str, float]) -> list[TrialsRequest]:
+    """A perturbation study of one grasp as parts of at most `TRIALS_PER_PART` trials."""
+    bounds = list(range(0, trials, TRIALS_PER_PART)) + [trials]
+    return [TrialsRequest(tuple(float(v) for v in rim_point), tuple(float(v) for v in quaternion), trials, seed,
+                          tuple(noise.items()), (start, stop)) for start, stop in zip(bounds, bounds[1:])]
+
+
+def robustness_stage(config: dict[str, Any], rim_index: int, rim_point: np.ndarray,
+                     records: Sequence[dict[str, Any]], logged: dict[str, Any] | None = None
+                     ) -> Generator[list[Request], list[Any], dict[str, Any] | None]:
     """Candidates re-ranked under perturbation, then the full robustness study of the recommended one.
 
     The candidates are the top `robustness.candidates` distinct grasps of the best band
     (`quatgrasp.analysis.candidates`), each perturbed `candidate_trials` times; with one candidate there
-    is nothing to rank and the study is of the best grasp. Returns the MCAP record (None when disabled or
-    nothing was evaluated). A `logged` record of the same candidates and settings is returned as it is
-    (resume does not repeat it); every trial is seeded from the optimiser's seed, so a recomputed one is
-    identical anyway.
+    is nothing to rank and the study is of the best grasp. A generator like `rim_search`: it yields the
+    trials it needs (every candidate's at once, then the study's) and returns the MCAP record (None when
+    disabled or nothing was evaluated). A `logged` record of the same candidates and settings is returned
+    as it is (resume does not repeat it); every trial is seeded from the optimiser's seed, so a recomputed
+    one is identical anyway.
     """
     from quatgrasp.analysis.candidates import recommend, select_candidates
-    from quatgrasp.analysis.robustness import perturbation_trials
+    from quatgrasp.analysis.robustness import join_parts
 
     settings = robustness_settings(config)
     candidates = select_candidates(records, settings["candidates"], settings["candidate_separation_deg"]) \
@@ -248,13 +304,16 @@ def robustness_record(config: dict[str, Any], rim_index: int, rim_point: np.ndar
     noise = {key: settings[key] for key in NOISE_KEYS}
     recommended = 0
     if len(candidates) > 1:
-        rankings = [perturbation_trials(simulator, rim_point, np.asarray(c["quaternion"], dtype=float),
-                                        trials=settings["candidate_trials"], seed=seed + RANKING_SEED_OFFSET,
-                                        **noise).summary() for c in candidates]
+        parts = [study_requests(rim_point, c["quaternion"], settings["candidate_trials"],
+                                seed + RANKING_SEED_OFFSET, noise) for c in candidates]
+        answers = yield [request for requests in parts for request in requests]
+        rankings, offset = [], 0
+        for requests in parts:
+            rankings.append(join_parts(answers[offset:offset + len(requests)]).summary())
+            offset += len(requests)
         recommended = recommend(rankings, [c["epsilon"] for c in candidates])
     chosen = candidates[recommended]
-    study = perturbation_trials(simulator, rim_point, np.asarray(chosen["quaternion"], dtype=float),
-                                trials=settings["trials"], seed=seed, **noise)
+    study = join_parts((yield study_requests(rim_point, chosen["quaternion"], settings["trials"], seed, noise)))
     if len(candidates) == 1:  # nothing to rank: the lone candidate's figures are those of its study
         rankings = [study.summary()]
     return {"rim_index": rim_index, "rim_point": [float(value) for value in rim_point],
