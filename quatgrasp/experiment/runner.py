@@ -27,7 +27,7 @@ from quatgrasp.experiment.execute import execute, simulator_for
 from quatgrasp.experiment.folders import CONFIG_FILE, LOG_FILE, RunFolder
 from quatgrasp.experiment.run_state import RunSession, check_results_version, simulated_count
 from quatgrasp.experiment.tasks import build_object, rim_points_of
-from quatgrasp.workers import default_jobs, make_executor
+from quatgrasp.workers import make_executor
 
 
 __all__ = ["CONFIG_FILE", "LOG_FILE", "Prepared", "RunInterrupted", "RunProgress", "new_run_dir",
@@ -110,8 +110,6 @@ def _run(run_dir: Path, prepared: Prepared, salvaged: Sequence[dict[str, Any]], 
     on_record = None if progress is None else (lambda _session, record: progress.update(record))
     try:
         session.open()
-        if scheduler is None:
-            jobs = max(1, min(jobs or default_jobs(), len(tasks)))
         with make_executor(jobs, scheduler) as executor:
             execute([session], executor, on_record=on_record)
     finally:
