@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 import trimesh
@@ -89,6 +90,23 @@ def test_model_edits_reach_the_compiled_scene_and_only_it(box_and_hand):
     assert pad_condims(edited) == {4}
     assert pad_condims(GraspSimulator(obj, gripper)) != {4}  # the edit does not leak into later scenes
 
+
+
+@pytest.mark.parametrize("name, solver", [("solver_cg", mujoco.mjtSolver.mjSOL_CG),
+                                          ("solver_pgs", mujoco.mjtSolver.mjSOL_PGS)])
+def test_solver_edits_switch_the_solver_and_converge_on_a_clear_grasp(box_and_hand, name, solver):
+    """Another solver of the same convex problem: a clear grasp stays a success with the same epsilon and
+    slip up to the solver's tolerance, which it would not if the iterations were too few to converge."""
+    obj, gripper = box_and_hand
+    sim, probe = build_probed(obj, gripper, SimSettings(), CANDIDATES[name].model)
+    assert sim.model.opt.solver == solver and sim.model.opt.iterations == 1000
+    assert GraspSimulator(obj, gripper).model.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON
+    plain = GraspSimulator(obj, gripper).evaluate(RIM, PALM_DOWN)
+    other = sim.evaluate(RIM, PALM_DOWN)
+    assert plain.status == other.status == "success"
+    # well inside the 1 micrometre shift's median epsilon change (2e-6, docs/physics.md)
+    assert other.epsilon == pytest.approx(plain.epsilon, abs=1e-6)
+    assert other.slip == pytest.approx(plain.slip, abs=1e-6)
 
 def test_candidate_selection_and_unknown_names():
     noise = select_candidates("noise")

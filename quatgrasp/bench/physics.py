@@ -60,6 +60,14 @@ def _hand_condim(condim: int, which: str) -> Callable[[mujoco.MjModel], None]:
     return edit
 
 
+def _options(**values: int | float) -> Callable[[mujoco.MjModel], None]:
+    """Set fields of the compiled model's `opt` (the solver and its limits)."""
+    def edit(model: mujoco.MjModel) -> None:
+        for name, value in values.items():
+            setattr(model.opt, name, value)
+    return edit
+
+
 # Edits of the compiled model a candidate may name (applied before the object settles and the free close
 # is recorded, so the simulator's set-up sees them too).
 MODEL_EDITS: dict[str, Callable[[mujoco.MjModel], None]] = {
@@ -70,6 +78,12 @@ MODEL_EDITS: dict[str, Callable[[mujoco.MjModel], None]] = {
     "hand_condim6": _hand_condim(6, "all"),
     "links_condim3": _hand_condim(3, "links"),
     "links_condim4": _hand_condim(4, "links"),
+    # CG and PGS need far more iterations than Newton's 100 limit allows at tolerance 1e-8 (on goblet_tall
+    # CG reached it in 15 % of the steps, at most 299 with 1000; PGS still reaches 1000 now and then)
+    "solver_cg": _options(solver=int(mujoco.mjtSolver.mjSOL_CG), iterations=1000),
+    "solver_pgs": _options(solver=int(mujoco.mjtSolver.mjSOL_PGS), iterations=1000),
+    "newton_ls_short": _options(ls_iterations=10, ls_tolerance=0.1),
+    "tolerance_1e-6": _options(tolerance=1e-6),
 }
 
 
@@ -117,6 +131,10 @@ CANDIDATES: dict[str, Candidate] = {c.name: c for c in (
     Candidate("object_rest_0.05", "object at rest below 0.05 m/s", sim={"object_rest_speed": 0.05}),
     Candidate("multiccd_off", "multi-point convex collision off", model=("multiccd_off",)),
     Candidate("timestep_3ms", "3 ms steps", sim={"timestep": 0.003}),
+    Candidate("solver_cg", "conjugate-gradient solver, up to 1000 iterations", model=("solver_cg",)),
+    Candidate("solver_pgs", "projected Gauss-Seidel solver, up to 1000 iterations", model=("solver_pgs",)),
+    Candidate("newton_ls_short", "Newton's line search: 10 iterations, tolerance 0.1", model=("newton_ls_short",)),
+    Candidate("tolerance_1e-6", "solver tolerance 1e-6 instead of 1e-8", model=("tolerance_1e-6",)),
 )}
 
 
