@@ -4,13 +4,18 @@ Per (object, rim point): a super-Fibonacci grid of about N rotations over SO(3),
 from its best few grid points with M more evaluations. The result is the yardstick of the comparison:
 each optimiser's best at 300 evaluations is set against it (`quatgrasp.study.tables`). It is an
 estimate from below: a method may beat it, and the tables say so.
+
+With `robust` = k, a second yardstick, R*: the best local success under the runs' perturbations among the
+top k distinct rim grasps of those evaluations (the grid's, and the refinement's near its best), each
+perturbed `robustness.trials` times with one seed of its own (`R_STAR_SEED`), so a recommended grasp's
+local success can be read against what the big search could offer.
 """
 
 from __future__ import annotations
 
 import json
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,14 +28,20 @@ from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import config_digest, load_config
 from quatgrasp.experiment.execute import simulator_key
 from quatgrasp.experiment.summary import git_hash, results_version_of
-from quatgrasp.experiment.tasks import build_object, build_simulator, rim_points_of
+from quatgrasp.experiment.tasks import NOISE_KEYS, build_object, build_simulator, rim_points_of
 from quatgrasp.geometry.so3 import covering_radius_bound, super_fibonacci_rotations
+from quatgrasp.sim.objective import is_rim_grasp
 from quatgrasp.study.grid import refine_locally
 from quatgrasp.workers import Worker, make_executor
 
 BEST_KNOWN_KIND = "quatgrasp.best_known"
 #: The config sections the simulator and the rim points depend on: configs equal in these share a target.
 TARGET_SECTIONS = ("object", "rim_points", "gripper", "sim")
+#: The perturbation seed of R*'s trials. The runs perturb with their optimiser seed (the study of the
+#: recommended grasp) and that seed + 1,000,003 (the candidates' ranking); the study's seeds are 0-5, so
+#: this one is far from both. Every candidate of every rim point sees the same draws (common random
+#: numbers): candidates differ by their grasps, not by their luck.
+R_STAR_SEED = 2_000_029
 
 
 @dataclass(frozen=True)
@@ -44,12 +55,14 @@ class BestKnownTask:
     refine: int
     starts: int
     seed: int
+    robust: int = 0  # the grid's top rim grasps perturbed for R* (0: no R*)
 
 
-def targets_of(paths: Sequence[Path]) -> list[dict[str, Any]]:
+def targets_of(paths: Sequence[Path], sections: Sequence[str] = TARGET_SECTIONS) -> list[dict[str, Any]]:
     """The distinct resolved configs (by object, rim points, gripper and sim) of run configs or sweep files.
 
     A sweep file contributes each of its runs; runs that differ only in the optimiser are one target.
+    `sections` may add config sections a target must agree in (R* needs the runs' `robustness`).
     """
     from quatgrasp.sweep.spec import load_sweep
 
@@ -64,32 +77,68 @@ def targets_of(paths: Sequence[Path]) -> list[dict[str, Any]]:
         else:
             configs = [load_config(path).resolved()]
         for config in configs:
-            targets.setdefault(config_digest({key: config[key] for key in TARGET_SECTIONS}), config)
+            targets.setdefault(config_digest({key: config[key] for key in sections}), config)
     names = [config["name"] for config in targets.values()]
     duplicated = sorted({name for name in names if names.count(name) > 1})
     if duplicated:
-        raise InputError(f"configs named {', '.join(duplicated)} differ in object, rim points, gripper or sim; "
+        raise InputError(f"configs named {', '.join(duplicated)} differ in {', '.join(sections)}; "
                          "give each a distinct name so their rim points can be told apart")
     return list(targets.values())
 
 
 def tasks_of(targets: Sequence[dict[str, Any]], grid: int, refine: int, starts: int = 3,
-             seed: int = 0) -> list[BestKnownTask]:
+             seed: int = 0, robust: int = 0) -> list[BestKnownTask]:
     """One task per rim point of every target (the same rim points its runs use)."""
     if grid < 1:
         raise InputError(f"--grid: must be at least 1, got {grid}")
     if refine < 0:
         raise InputError(f"--refine: must be 0 or more, got {refine}")
+    if robust < 0:
+        raise InputError(f"--robust: must be 0 or more, got {robust}")
     tasks = []
     for config in targets:
+        if robust and config["robustness"]["trials"] < 1:
+            raise InputError(f"--robust: {config['name']} has robustness.trials 0; R* perturbs each grasp as "
+                             "the runs do, so give the runs' robustness settings")
         points = rim_points_of(config, build_object(config))
-        tasks.extend(BestKnownTask(config, index, tuple(float(v) for v in point), grid, refine, starts, seed)
-                     for index, point in enumerate(points))
+        tasks.extend(BestKnownTask(config, index, tuple(float(v) for v in point), grid, refine, starts, seed,
+                                   robust) for index, point in enumerate(points))
     return tasks
 
 
+def rim_grasp_candidates(records: Sequence[dict[str, Any]], count: int,
+                         separation_deg: float) -> list[dict[str, Any]]:
+    """The top `count` rim grasps of some evaluations, at least `separation_deg` apart, best objective
+    (so best epsilon) first: the runs' candidate selection, confined to the rim-grasp band."""
+    from quatgrasp.analysis.candidates import select_candidates
+
+    return select_candidates([record for record in records if is_rim_grasp(record["objective"])], count,
+                             separation_deg)
+
+
+def robust_yardstick(records: Sequence[dict[str, Any]], count: int, separation_deg: float,
+                     measure: Callable[[np.ndarray], dict[str, Any]]) -> dict[str, Any]:
+    """R* of one rim point: each of the top `count` distinct rim grasps of `records` measured under
+    perturbation (`measure(q)` -> a robustness summary with `local_success_rate`), and the best of them as
+    the runs recommend (local success, then success, then nominal epsilon). None without a rim grasp."""
+    from quatgrasp.analysis.candidates import recommend
+
+    candidates = rim_grasp_candidates(records, count, separation_deg)
+    studies = [measure(np.asarray(candidate["quaternion"], dtype=float)) for candidate in candidates]
+    entries = [{"quaternion": candidate["quaternion"], "objective": candidate["objective"],
+                "epsilon": candidate["epsilon"], "trials": study["trials"], "success_rate": study["success_rate"],
+                "local_success_rate": study["local_success_rate"]}
+               for candidate, study in zip(candidates, studies)]
+    if not entries:
+        return {"robust_local_success": None, "robust_grasp": None, "robust_candidates": []}
+    chosen = entries[recommend(studies, [entry["epsilon"] for entry in entries])]
+    return {"robust_local_success": chosen["local_success_rate"], "robust_grasp": chosen,
+            "robust_candidates": entries}
+
+
 def run_best_known_task(task: BestKnownTask, worker: Worker) -> dict[str, Any]:
-    """Evaluate the grid at one rim point, refine around its best `starts` points, return the best found.
+    """Evaluate the grid at one rim point, refine around its best `starts` points, return the best found;
+    with `task.robust`, also R* from every evaluation's rim grasps (grid and refinement).
 
     The simulator is the worker's for this object, gripper and sim settings, reused across rim points.
     """
@@ -97,12 +146,16 @@ def run_best_known_task(task: BestKnownTask, worker: Worker) -> dict[str, Any]:
     simulator = worker.cached(simulator_key(task.config), lambda: build_simulator(task.config))
     point = np.asarray(task.rim_point)
     grid = super_fibonacci_rotations(task.grid)
-    results = [simulator.evaluate(point, q) for q in grid]
     best = {"objective": -np.inf}
     best_success_epsilon = None
+    records: list[dict[str, Any]] = []  # every evaluation, as the candidate selection reads records
 
     def consider(q: np.ndarray, result) -> float:
         nonlocal best, best_success_epsilon
+        records.append({"iteration": len(records), "quaternion": [float(v) for v in q],
+                        "objective": float(result.objective), "epsilon": float(result.epsilon),
+                        "status": result.status, "rim_local": bool(result.rim_local),
+                        "disturbed": bool(result.disturbed)})
         if result.objective > best["objective"]:
             best = {"objective": float(result.objective), "epsilon": float(result.epsilon),
                     "status": result.status, "quaternion": [float(v) for v in q]}
@@ -110,36 +163,56 @@ def run_best_known_task(task: BestKnownTask, worker: Worker) -> dict[str, Any]:
             best_success_epsilon = float(result.epsilon)
         return float(result.objective)
 
-    values = np.array([consider(q, result) for q, result in zip(grid, results)])
+    values = np.array([consider(q, simulator.evaluate(point, q)) for q in grid])
     grid_best = best["objective"]
+    success_share = float(np.mean([record["status"] == "success" for record in records]))
     order = np.argsort(-values, kind="stable")[: task.starts]
     _, _, refined = refine_locally(lambda q: consider(q, simulator.evaluate(point, q)), grid[order],
                                    values[order], task.refine, covering_radius_bound(task.grid),
                                    np.random.default_rng([task.seed, task.rim_index]))
-    return {"object": task.config["name"], "rim_index": task.rim_index, "rim_point": list(task.rim_point),
-            "best_objective": best["objective"], "best_epsilon": best["epsilon"], "status": best["status"],
-            "best_quaternion": best["quaternion"], "best_success_epsilon": best_success_epsilon,
-            "grid_best_objective": grid_best, "success_share_on_grid": float(
-                np.mean([result.status == "success" for result in results])),
-            "evaluations": task.grid + refined, "wall_time_s": time.perf_counter() - started}
+    entry = {"object": task.config["name"], "rim_index": task.rim_index, "rim_point": list(task.rim_point),
+             "best_objective": best["objective"], "best_epsilon": best["epsilon"], "status": best["status"],
+             "best_quaternion": best["quaternion"], "best_success_epsilon": best_success_epsilon,
+             "grid_best_objective": grid_best, "success_share_on_grid": success_share,
+             "rim_grasps_on_grid": int(np.sum(is_rim_grasp(values))), "evaluations": task.grid + refined}
+    if task.robust:
+        from quatgrasp.analysis.robustness import perturbation_trials
+
+        robust_started = time.perf_counter()
+        settings = task.config["robustness"]
+        noise = {key: settings[key] for key in NOISE_KEYS}
+        entry.update(robust_yardstick(records, task.robust, settings["candidate_separation_deg"], lambda q: (
+            perturbation_trials(simulator, point, q, trials=settings["trials"], seed=R_STAR_SEED, **noise).summary())))
+        entry["robust_wall_time_s"] = time.perf_counter() - robust_started
+    return {**entry, "wall_time_s": time.perf_counter() - started}
 
 
 def best_known(paths: Sequence[Path], out: Path, grid: int = 5000, refine: int = 300, starts: int = 3,
-               jobs: int | None = None, echo=print) -> dict[str, Any]:
-    """Run every rim point of the given configs in parallel processes and write the results file (JSON)."""
-    tasks = tasks_of(targets_of(paths), grid, refine, starts)
+               robust: int = 0, jobs: int | None = None, echo=print) -> dict[str, Any]:
+    """Run every rim point of the given configs in parallel processes and write the results file (JSON).
+
+    With `robust` > 0 each rim point also gets R* from its grid's top `robust` distinct rim grasps.
+    """
+    sections = (*TARGET_SECTIONS, "robustness") if robust else TARGET_SECTIONS
+    tasks = tasks_of(targets_of(paths, sections), grid, refine, starts, robust=robust)
     started = time.perf_counter()
     points: list[dict[str, Any] | None] = [None] * len(tasks)
     with make_executor(jobs) as executor:
-        echo(f"best-known: {len(tasks)} rim points x ({grid} grid + {refine} refinement) evaluations "
-             f"on {executor.workers} worker(s)")
+        echo(f"best-known: {len(tasks)} rim points x ({grid} grid + {refine} refinement) evaluations"
+             + (f", R* from the top {robust} rim grasps" if robust else "") + f" on {executor.workers} worker(s)")
         for done, (index, result) in enumerate(executor.map_unordered(run_best_known_task, tasks), start=1):
             points[index] = result
+            robust_text = ""
+            if robust:
+                value = result["robust_local_success"]
+                robust_text = (f", R* {value:.2f} of {len(result['robust_candidates'])} rim grasps"
+                               if value is not None else ", no rim grasp on the grid for R*")
             echo(f"[{done}/{len(tasks)}] {result['object']} rim {result['rim_index']}: best objective "
-                 f"{result['best_objective']:.4f}, epsilon {result['best_epsilon']:.4g} ({result['status']}) "
-                 f"in {result['wall_time_s']:.0f} s")
-    document = {"kind": BEST_KNOWN_KIND, "results_version": RESULTS_VERSION, "grid": grid, "refine": refine, "starts": starts,
-                "grid_covering_radius_bound_deg": float(np.degrees(covering_radius_bound(grid))),
+                 f"{result['best_objective']:.4f}, epsilon {result['best_epsilon']:.4g} ({result['status']})"
+                 f"{robust_text} in {result['wall_time_s']:.0f} s")
+    document = {"kind": BEST_KNOWN_KIND, "results_version": RESULTS_VERSION, "grid": grid, "refine": refine,
+                "starts": starts, "grid_covering_radius_bound_deg": float(np.degrees(covering_radius_bound(grid))),
+                "robust": robust, "robust_seed": R_STAR_SEED if robust else None,
                 "wall_time_s": time.perf_counter() - started, "git": git_hash(), "points": points}
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -22,15 +22,19 @@ def best_known_command(
     grid: Annotated[int, typer.Option(help="Rotations of the near-uniform SO(3) grid per rim point.")] = 5000,
     refine: Annotated[int, typer.Option(help="Local-refinement evaluations per rim point after the grid.")] = 300,
     starts: Annotated[int, typer.Option(help="Best grid points the refinement starts from.")] = 3,
+    robust: Annotated[int, typer.Option(
+        help="Also R*: the best local success under the configs' robustness perturbations among the top N "
+             "distinct rim grasps of the grid and refinement (0: none).")] = 0,
     jobs: Annotated[Optional[int], typer.Option(help="Worker processes (default: one per core).")] = None,
 ) -> None:
     """Estimate the best achievable grasp at every rim point: a super-Fibonacci grid, then local refinement.
 
-    Writes one entry per (object, rim point): best objective, its epsilon, status and quaternion.
+    Writes one entry per (object, rim point): best objective, its epsilon, status and quaternion; with
+    --robust, also R* and the grasp that reached it.
     """
     from quatgrasp.study.best_known import best_known
 
-    best_known(configs, out, grid=grid, refine=refine, starts=starts, jobs=jobs, echo=_echo)
+    best_known(configs, out, grid=grid, refine=refine, starts=starts, robust=robust, jobs=jobs, echo=_echo)
     print(out)
 
 
