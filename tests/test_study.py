@@ -1,4 +1,5 @@
-"""The study tooling: the SO(3) grid, the local refinement, best-known files and the comparison tables."""
+"""The study tooling: the SO(3) grid, the local refinement, best-known files with R*, the clustered paired
+bootstrap, the criteria and the comparison files."""
 
 from __future__ import annotations
 
@@ -11,14 +12,21 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import cKDTree
 
+from quatgrasp.analysis.robustness import perturbation_trials
 from quatgrasp.errors import InputError
+from quatgrasp.experiment.tasks import build_simulator
 from quatgrasp.experiment.log import read_evaluations
 from quatgrasp.geometry.s3 import canonicalize, random_quaternions, rotation_angle
-from quatgrasp.study.best_known import BestKnownTask, merge_best_known, read_best_known, run_best_known_task, targets_of, tasks_of
+from quatgrasp.study.best_known import (R_STAR_SEED, BestKnownTask, merge_best_known, read_best_known,
+                                        rim_grasp_candidates, robust_yardstick, run_best_known_task, targets_of,
+                                        tasks_of)
+from quatgrasp.study.bootstrap import clustered_interval
+from quatgrasp.study.comparison import write_study
+from quatgrasp.study.criteria import object_rows, score_search
 from quatgrasp.study.figure import best_grasps_figure
 from quatgrasp.geometry.so3 import covering_radius_bound, super_fibonacci_rotations
 from quatgrasp.study.grid import refine_locally
-from quatgrasp.study.tables import comparison_rows, load_searches, markdown_table, write_study
+from quatgrasp.study.tables import RimSearch, comparison_rows, load_searches, markdown_table
 from quatgrasp.workers import Worker
 from tests.sweep_helpers import invoke, write_base_config, write_sweep
 
@@ -106,16 +114,23 @@ def test_bad_sizes_and_files_are_clear_input_errors(tmp_path: Path):
         read_best_known(foreign)
 
 
+#: The tiny study: 2 rim points of the goblet, budget 12, BaMSOO and random search, seeds 0 and 1, a short
+#: robustness stage (2 candidates x 2 trials, then 3 trials); best-known: a 20-rotation grid, 4 refinement
+#: steps and R* from the top 3 rim grasps.
+TINY_BUDGET, TINY_GRID, TINY_REFINE, TINY_ROBUST = 12, 20, 4, 3
+
+
 @pytest.fixture(scope="module")
 def tiny_study(tmp_path_factory) -> tuple[Path, Path]:
-    """A real sweep (goblet, 2 rim points, budget 4, random and SOO, seeds 0 and 1) and its best-known file."""
+    """A real sweep and its best-known file (with R*), both small."""
     folder = tmp_path_factory.mktemp("study")
-    base = write_base_config(folder)
-    sweep = write_sweep(folder, {"optimizer.method": ["random", "soo"], "optimizer.seed": [0, 1]})
-    result = invoke("sweep", sweep, "--out", folder / "out", "--jobs", "2")
+    base = write_base_config(folder, budget=TINY_BUDGET)
+    sweep = write_sweep(folder, {"optimizer.method": ["bamsoo", "random"], "optimizer.seed": [0, 1]},
+                        {"robustness.candidates": 2, "robustness.candidate_trials": 2})
+    result = invoke("sweep", sweep, "--out", folder / "out", "--jobs", "1")
     assert result.exit_code == 0, result.output
-    known = invoke("best-known", sweep, "--grid", "6", "--refine", "3", "--jobs", "1",
-                   "--out", folder / "best_known.json")
+    known = invoke("best-known", sweep, "--grid", TINY_GRID, "--refine", TINY_REFINE, "--robust", TINY_ROBUST,
+                   "--jobs", "1", "--out", folder / "best_known.json")
     assert known.exit_code == 0, known.output
     assert base.is_file()
     return folder / "out" / "tiny", folder / "best_known.json"
@@ -124,10 +139,28 @@ def tiny_study(tmp_path_factory) -> tuple[Path, Path]:
 def test_best_known_file_has_one_entry_per_rim_point_of_the_sweep(tiny_study):
     _, best_known_path = tiny_study
     document = json.loads(best_known_path.read_text())
-    assert document["grid"] == 6 and [(p["object"], p["rim_index"]) for p in document["points"]] == [
+    assert document["grid"] == TINY_GRID and [(p["object"], p["rim_index"]) for p in document["points"]] == [
         ("tiny", 0), ("tiny", 1)]                                    # four runs share one target
+    assert document["robust"] == TINY_ROBUST and document["robust_seed"] == R_STAR_SEED
     for entry in document["points"]:
-        assert entry["evaluations"] == 9 and entry["best_objective"] >= entry["grid_best_objective"]
+        assert entry["evaluations"] == TINY_GRID + TINY_REFINE and entry["best_objective"] >= entry["grid_best_objective"]
+        candidates = entry["robust_candidates"]
+        assert len(candidates) <= TINY_ROBUST and all(c["objective"] >= 3 for c in candidates)
+        if candidates:                                                # R* is the best of the measured ones
+            assert entry["robust_local_success"] == max(c["local_success_rate"] for c in candidates)
+            assert entry["robust_grasp"] in candidates
+            assert entry["best_objective"] >= 3 and {c["trials"] for c in candidates} == {3}  # the runs' trials
+        else:                                                         # no rim grasp among the evaluations
+            assert entry["robust_local_success"] is None and entry["best_objective"] < 3
+    measured = [entry for entry in document["points"] if entry["robust_grasp"]]
+    assert measured, "the tiny best-known search should find a rim grasp somewhere"
+    entry = measured[0]                                               # R* is reproducible from its seed alone
+    config = targets_of([best_known_path.parent / "tiny.yaml"])[0]
+    noise = {key: config["robustness"][key] for key in ("trials", "position_noise", "angle_noise_deg",
+                                                        "friction_scale")}
+    again = perturbation_trials(build_simulator(config), entry["rim_point"], entry["robust_grasp"]["quaternion"],
+                                seed=R_STAR_SEED, **noise)
+    assert again.local_success_rate == entry["robust_local_success"]
 
 
 def test_best_known_task_reports_the_best_of_its_own_evaluations(tmp_path: Path):
@@ -141,10 +174,10 @@ def test_best_known_task_reports_the_best_of_its_own_evaluations(tmp_path: Path)
 def test_table_builder_counts_a_tiny_real_sweep(tiny_study, tmp_path: Path):
     sweep_dir, best_known_path = tiny_study
     searches = load_searches(sweep_dir)
-    assert len(searches) == 8 and all(search.objectives.size == 4 and search.complete for search in searches)
+    assert len(searches) == 8 and all(search.objectives.size == TINY_BUDGET and search.complete for search in searches)
     rows = comparison_rows(searches, read_best_known(best_known_path))
     assert [(row["object"], row["method"], row["searches"], row["seeds"], row["evaluations"]) for row in rows] == [
-        ("tiny", "random", 4, 2, 16), ("tiny", "soo", 4, 2, 16)]
+        ("tiny", "bamsoo", 4, 2, 4 * TINY_BUDGET), ("tiny", "random", 4, 2, 4 * TINY_BUDGET)]
     # success counts straight from the logs
     for row in rows:
         hits = 0
@@ -161,7 +194,7 @@ def test_table_builder_counts_a_tiny_real_sweep(tiny_study, tmp_path: Path):
     assert markdown_table(rows).count("\n") == 4
     paths = write_study(sweep_dir, best_known_path, tmp_path / "docs")
     assert [path.name for path in paths] == ["comparison.md", "comparison.json", "best_so_far.png"]
-    assert paths[2].stat().st_size > 1000 and "| tiny | soo | 4 |" in paths[0].read_text()
+    assert paths[2].stat().st_size > 1000 and "| tiny | random | 4 |" in paths[0].read_text()
 
 
 def test_best_known_file_for_other_rim_points_is_refused(tiny_study, tmp_path: Path):
@@ -176,11 +209,13 @@ def test_best_known_file_for_other_rim_points_is_refused(tiny_study, tmp_path: P
 
 def test_figure_tiles_one_overview_per_object(tiny_study, tmp_path: Path):
     sweep_dir, _ = tiny_study
-    out = best_grasps_figure(sweep_dir, tmp_path / "figure2.png", method="soo", seed=1, renderer="matplotlib",
+    out = best_grasps_figure(sweep_dir, tmp_path / "figure2.png", method="random", seed=1, renderer="matplotlib",
                              method_axis="optimizer.method")
     assert out.stat().st_size > 5000
-    with pytest.raises(InputError, match="no run of method bamsoo"):
-        best_grasps_figure(sweep_dir, tmp_path / "none.png", method="bamsoo", method_axis="optimizer.method")
+    with pytest.raises(InputError, match="no run of method bamsoo with seed 7"):
+        best_grasps_figure(sweep_dir, tmp_path / "none.png", method="bamsoo", seed=7)
+    with pytest.raises(InputError, match="no run of method soo has"):
+        best_grasps_figure(sweep_dir, tmp_path / "none.png", method="soo")
 
 
 def test_several_best_known_files_merge_to_the_best_entry_per_rim_point(tiny_study, tmp_path: Path):
@@ -230,5 +265,186 @@ def test_best_known_files_without_results_version_are_version_1(tiny_study, tmp_
     assert merge_best_known([tmp_path / "old.json"], results_version=1) == read_best_known(best_known_path)
     with pytest.raises(InputError, match="old.json: made with results version 1"):
         merge_best_known([tmp_path / "old.json"], results_version=2)
-    bundled = sorted((Path(__file__).parent.parent / "docs" / "study").glob("best_known*.json"))
-    assert len(bundled) == 2 and merge_best_known(bundled, results_version=1)
+
+
+# --- the clustered paired bootstrap -------------------------------------------------------------------------
+
+def test_a_constant_difference_has_a_degenerate_interval_at_it():
+    clusters = [(f"object{i % 3}", i % 5) for i in range(30)]
+    interval = clustered_interval([0.25] * 30, clusters)
+    assert (interval["mean"], interval["low"], interval["high"]) == pytest.approx((0.25, 0.25, 0.25), abs=1e-12)
+    assert interval["pairs"] == 30 and interval["clusters"] == 15
+
+
+def test_a_symmetric_zero_mean_difference_has_an_interval_around_zero():
+    rng = np.random.default_rng(4)
+    half = rng.normal(0.0, 0.2, 20)
+    differences = np.concatenate([half, -half])                      # exactly symmetric about 0
+    interval = clustered_interval(differences, [("o", i) for i in range(40)])
+    assert interval["mean"] == pytest.approx(0.0, abs=1e-12) and interval["low"] < 0 < interval["high"]
+    assert interval["high"] - interval["low"] > 0.05                 # not degenerate
+
+
+def test_clustering_keeps_duplicated_seeds_from_narrowing_the_interval():
+    rng = np.random.default_rng(5)
+    per_point = rng.normal(0.1, 0.3, 12)                             # one difference per rim point
+    clusters = [("o", i) for i in range(12)]
+    single = clustered_interval(per_point, clusters)
+    tripled = clustered_interval(np.repeat(per_point, 3), np.repeat(np.arange(12), 3).tolist())
+    independent = clustered_interval(np.repeat(per_point, 3), list(range(36)))  # seeds taken as rim points
+    width = single["high"] - single["low"]
+    assert tripled["high"] - tripled["low"] == pytest.approx(width, rel=1e-9)    # three copies add nothing
+    assert independent["high"] - independent["low"] < 0.75 * width               # about 1 / sqrt(3) of it
+    assert single["mean"] == pytest.approx(tripled["mean"]) == pytest.approx(per_point.mean())
+
+
+def test_the_bootstrap_is_reproducible_and_refuses_mismatched_labels():
+    values, clusters = [0.1, -0.2, 0.4, 0.0], [("a", 0), ("a", 0), ("b", 1), ("b", 2)]
+    assert clustered_interval(values, clusters) == clustered_interval(values, clusters)
+    assert clustered_interval([], [])["mean"] is None
+    with pytest.raises(ValueError, match="3 differences but 2"):
+        clustered_interval([1.0, 2.0, 3.0], [("a", 0), ("a", 1)])
+
+
+# --- R*: the best robust local success among the top distinct rim grasps --------------------------------------
+
+def _record(iteration: int, q, objective: float, status: str = "success", local: bool = True,
+            disturbed: bool = False) -> dict:
+    return {"iteration": iteration, "quaternion": list(canonicalize(np.asarray(q, dtype=float) / np.linalg.norm(q))),
+            "objective": objective, "epsilon": objective - 3.5, "status": status, "rim_local": local,
+            "disturbed": disturbed}
+
+
+def test_r_star_is_the_best_local_success_of_the_top_distinct_rim_grasps():
+    about_x = lambda deg: [np.cos(np.radians(deg) / 2), np.sin(np.radians(deg) / 2), 0.0, 0.0]  # noqa: E731
+    records = [
+        _record(0, about_x(0), 3.60),                                 # the best rim grasp
+        _record(1, about_x(5), 3.59),                                 # 5 degrees from it: the same grasp
+        _record(2, about_x(40), 3.55),
+        _record(3, about_x(80), 3.52),
+        _record(4, about_x(120), 3.51),                               # 4th distinct: beyond the top 3
+        _record(5, about_x(160), 2.9, local=False),                   # a success, but not a rim grasp
+        _record(6, about_x(200), 0.4, status="object_dropped"),
+    ]
+    local = {0: 0.5, 1: 0.99, 2: 0.7, 3: 0.6, 4: 0.95, 5: 1.0, 6: 1.0}  # by iteration; only top 3 count
+    by_q = {tuple(r["quaternion"]): r["iteration"] for r in records}
+
+    def measure(q: np.ndarray) -> dict:
+        rate = local[by_q[tuple(q)]]
+        return {"trials": 50, "success_rate": rate, "local_success_rate": rate}
+
+    chosen = rim_grasp_candidates(records, 3, 15.0)
+    assert [r["iteration"] for r in chosen] == [0, 2, 3]
+    result = robust_yardstick(records, 3, 15.0, measure)
+    assert result["robust_local_success"] == 0.7 and result["robust_grasp"]["quaternion"] == records[2]["quaternion"]
+    assert [c["local_success_rate"] for c in result["robust_candidates"]] == [0.5, 0.7, 0.6]
+    assert robust_yardstick(records, 4, 15.0, measure)["robust_local_success"] == 0.95
+    assert robust_yardstick(records, 3, 1.0, measure)["robust_local_success"] == 0.99  # 5 degrees now distinct
+    no_rim = [r for r in records if r["objective"] < 3]
+    assert robust_yardstick(no_rim, 3, 15.0, measure) == {"robust_local_success": None, "robust_grasp": None,
+                                                          "robust_candidates": []}
+
+
+def test_r_star_ties_go_as_the_runs_recommend():
+    records = [_record(0, [1, 0, 0, 0], 3.6), _record(1, [0, 1, 0, 0], 3.5)]
+    rates = iter([(0.8, 0.8), (0.8, 0.9)])                            # equal local success, more success
+
+    def measure(q: np.ndarray) -> dict:
+        local, success = next(rates)
+        return {"trials": 10, "success_rate": success, "local_success_rate": local}
+
+    result = robust_yardstick(records, 5, 15.0, measure)
+    assert result["robust_grasp"]["quaternion"] == records[1]["quaternion"] and result["robust_local_success"] == 0.8
+
+
+def test_robust_needs_the_runs_perturbation_trials(tmp_path: Path):
+    base = write_base_config(tmp_path)
+    config = targets_of([base])[0]
+    with pytest.raises(InputError, match="--robust: tiny has robustness.trials 0"):
+        tasks_of([{**config, "robustness": {**config["robustness"], "trials": 0}}], 5, 0, robust=3)
+    with pytest.raises(InputError, match="--robust: must be 0 or more"):
+        tasks_of([config], 5, 0, robust=-1)
+
+
+# --- the criteria ----------------------------------------------------------------------------------------------
+
+def _search(objectives, epsilons, method="bamsoo", seed=0, rim_index=0, local=None, name="cup") -> RimSearch:
+    return RimSearch(run="r", object=name, method=method, seed=seed, rim_index=rim_index, rim_point=(0.0, 0.0, 0.0),
+                     budget=len(objectives), objectives=np.array(objectives, dtype=float),
+                     epsilons=np.array(epsilons, dtype=float), statuses=("success",) * len(objectives),
+                     results_version=2, local_success=local)
+
+
+def test_a_search_is_scored_against_its_yardsticks():
+    known = {"best_objective": 3.6, "best_epsilon": 0.04, "robust_local_success": 0.9}
+    #        a rim grasp only in the second half; the best of the first half is a wrap (2.9, eps 0.05)
+    search = _search([1.0, 2.9, 0.5, 3.1, 3.55, 2.0], [0.0, 0.05, 0.0, 0.01, 0.03, 0.2], local=0.86)
+    score = score_search(search, known)
+    assert score["rim_grasp"] == 1.0 and score["rim_epsilon"] == 0.03
+    assert score["epsilon_share_half"] == 0.0 and score["epsilon_share_full"] == pytest.approx(0.75)
+    assert score["reaches_robust"] == 1.0                             # 0.86 >= 0.9 - 0.05
+    assert score_search(_search([3.2], [0.01], local=0.84), known)["reaches_robust"] == 0.0
+    negative = score_search(_search([3.2], [-0.01], local=None), known)
+    assert negative["rim_epsilon"] == 0.0 and negative["reaches_robust"] is None
+    unknown = score_search(search, {"best_objective": 2.8, "best_epsilon": 0.05})  # no rim grasp known, no R*
+    assert unknown["epsilon_share_full"] is None and unknown["reaches_robust"] is None
+    assert not unknown["known_rim_grasp"] and score_search(search, None)["robust_yardstick"] is None
+
+
+def test_rim_points_count_when_the_median_seed_has_a_rim_grasp_with_positive_epsilon():
+    def score(rim_index: int, seed: int, eps: float, known: bool = True) -> dict:
+        return {"object": "cup", "method": "bamsoo", "rim_index": rim_index, "seed": seed, "rim_epsilon": eps,
+                "known_rim_grasp": known}
+
+    scores = ([score(0, s, e) for s, e in enumerate([0.01, 0.02, 0.0])]     # 2 of 3 seeds: counts
+              + [score(1, s, e) for s, e in enumerate([0.01, 0.0, 0.0])]    # 1 of 3: does not
+              + [score(2, s, e, known=False) for s, e in enumerate([0.01, 0.02, 0.03])]  # not eligible
+              + [score(3, s, e) for s, e in enumerate([0.01, 0.0])])        # even: the lower middle one
+    (row,) = object_rows(scores)
+    assert (row["rim_points"], row["eligible"], row["needed"], row["methods"]) == (4, 3, 3, {"bamsoo": 1})
+
+
+def test_study_judges_the_tiny_sweep_with_every_criterion(tiny_study, tmp_path: Path):
+    sweep_dir, best_known_path = tiny_study
+    result = invoke("study", sweep_dir, "--best-known", best_known_path, "--out", tmp_path / "docs", "--no-figure")
+    assert result.exit_code == 0, result.output
+    document = json.loads((tmp_path / "docs" / "comparison.json").read_text())
+    assert document["base"] == "bamsoo" and document["bootstrap"]["resamples"] == 2000
+    names = [criterion["name"] for criterion in document["criteria"]]
+    assert names == ["reaches_robust", "rim_grasp", "points:tiny", "ahead:random"]
+    for criterion in document["criteria"]:
+        if criterion["value"] is not None:
+            needed = criterion["needed"]
+            assert criterion["passed"] is (criterion["value"] > needed if criterion["name"].startswith("ahead:")
+                                           else criterion["value"] >= needed)
+    by_name = {criterion["name"]: criterion for criterion in document["criteria"]}
+    assert by_name["rim_grasp"]["passed"] is not None and by_name["ahead:random"]["passed"] is not None
+    assert by_name["reaches_robust"]["passed"] is not None           # some rim point has an R*
+    assert document["passed"] == all(criterion["passed"] is True for criterion in document["criteria"])
+    searches = document["searches"]
+    assert len(searches) == 8 and {s["method"] for s in searches} == {"bamsoo", "random"}
+    known = read_best_known(best_known_path)
+    logged = {(s.method, s.seed, s.rim_index): s for s in load_searches(sweep_dir)}
+    for score in searches:                                            # every score from the run's own files
+        search = logged[(score["method"], score["seed"], score["rim_index"])]
+        assert score["rim_grasp"] == float(search.objectives.max() >= 3)
+        assert score["robust_yardstick"] == known[("tiny", score["rim_index"])]["robust_local_success"]
+        summary = json.loads((sweep_dir / search.run / "summary.json").read_text())
+        assert score["local_success"] == summary["rim_points"][score["rim_index"]]["robustness"]["local_success_rate"]
+    bamsoo_rim = np.mean([s["rim_grasp"] for s in searches if s["method"] == "bamsoo"])
+    assert by_name["rim_grasp"]["value"] == pytest.approx(bamsoo_rim)
+    (paired,) = document["paired"]
+    assert paired["peer"] == "random" and paired["rim_grasp"]["pairs"] == 4 and paired["rim_grasp"]["clusters"] == 2
+    random_rim = np.mean([s["rim_grasp"] for s in searches if s["method"] == "random"])
+    assert paired["rim_grasp"]["mean"] == pytest.approx(bamsoo_rim - random_rim)
+    assert paired["rim_grasp"]["low"] <= paired["rim_grasp"]["mean"] <= paired["rim_grasp"]["high"]
+    markdown = (tmp_path / "docs" / "comparison.md").read_text()
+    assert "**Verdict:" in markdown and "| random | 4 |" in markdown and "Search statistics" in markdown
+
+
+def test_study_names_a_base_method_the_sweep_lacks(tiny_study, tmp_path: Path):
+    sweep_dir, best_known_path = tiny_study
+    result = invoke("study", sweep_dir, "--best-known", best_known_path, "--out", tmp_path / "docs", "--base", "soo",
+                    "--no-figure")
+    assert result.exit_code == 2 and "--base: " in result.output and "no finished search of method soo" in result.output
+    assert not (tmp_path / "docs").exists()

@@ -46,14 +46,20 @@ def study_command(
     out: Annotated[Path, typer.Option(help="Folder for comparison.md, comparison.json, best_so_far.png.")] = Path(
         "docs/study"),
     figure: Annotated[bool, typer.Option(help="Also render figure2.png: each object with its best grasps.")] = True,
-    figure_method: Annotated[str, typer.Option(help="The method whose runs figure2.png shows.")] = "bamsoo",
+    base: Annotated[str, typer.Option(help="The method the criteria judge, paired against every other.")] = "bamsoo",
+    figure_method: Annotated[Optional[str], typer.Option(
+        help="The method whose runs figure2.png shows (default: the --base method).")] = None,
     renderer: Annotated[Renderer, typer.Option(help="How figure2.png's grasp pictures are drawn.")] = Renderer.auto,
 ) -> None:
-    """Compare the methods of a sweep against the best-known grasps: tables per object and method, and plots."""
-    from quatgrasp.study.figure import FIGURE_PNG, best_grasps_figure
-    from quatgrasp.study.tables import write_study
+    """Judge a sweep against the best-known yardsticks: the study's criteria, paired comparisons, tables, plots.
 
-    for path in write_study(sweep_dir, best_known or [Path("docs/study/best_known.json")], out):
+    figure2.png shows each object with its best grasps, from the run of the sweep's lowest seed.
+    """
+    from quatgrasp.study.comparison import write_study
+    from quatgrasp.study.figure import FIGURE_PNG, best_grasps_figure
+
+    for path in write_study(sweep_dir, best_known or [Path("docs/study/best_known.json")], out, base=base):
         print(path)
     if figure:
-        print(best_grasps_figure(sweep_dir, out / FIGURE_PNG, method=figure_method, renderer=Renderer(renderer).value))
+        print(best_grasps_figure(sweep_dir, out / FIGURE_PNG, method=figure_method or base,
+                                 renderer=Renderer(renderer).value))

@@ -1,7 +1,8 @@
 """The paper's Figure 2 for a sweep: each object with the best grasp of each of its rim points, tiled.
 
 Each tile is the run report's overview (`quatgrasp.report.grasps`): the run's best orientations
-re-simulated to the closed fingers and drawn on the object. One method and one seed pick the runs.
+re-simulated to the closed fingers and drawn on the object. One method and one seed (by default the
+lowest the method's logged runs have) pick the runs.
 """
 
 from __future__ import annotations
@@ -21,18 +22,22 @@ from quatgrasp.experiment.folders import SweepFolder  # noqa: E402
 FIGURE_PNG = "figure2.png"
 
 
-def best_grasps_figure(sweep_dir: Path, out: Path, method: str = "bamsoo", seed: int = 0,
+def best_grasps_figure(sweep_dir: Path, out: Path, method: str = "bamsoo", seed: int | None = None,
                        renderer: str = "auto", method_axis: str = "optimizer") -> Path:
     """Tile the best-grasp overviews of the sweep's runs of `method` and `seed` (one per object) into `out`."""
     from quatgrasp.report.data import load_run
     from quatgrasp.report.grasps import render_grasp_pictures, simulate_best_grasps
 
     sweep_dir = Path(sweep_dir)
-    chosen = [entry for entry in SweepFolder(sweep_dir).read().runs
-              if str(entry.matrix_values.get(method_axis)) == method
-              and entry.matrix_values.get("optimizer.seed", seed) == seed and entry.run.has_log()]
+    logged = [(entry, entry.run.read_config()) for entry in SweepFolder(sweep_dir).read().runs if entry.run.has_log()]
+    logged = [(entry, config) for entry, config in logged  # named as the tables name methods
+              if str(entry.matrix_values.get(method_axis, config["optimizer"]["method"])) == method]
+    if seed is None and logged:
+        seed = min(int(config["optimizer"]["seed"]) for _, config in logged)
+    chosen = [entry for entry, config in logged if int(config["optimizer"]["seed"]) == seed]
     if not chosen:
-        raise InputError(f"{sweep_dir}: no run of method {method} with seed {seed} has a log yet")
+        raise InputError(f"{sweep_dir}: no run of method {method}" + ("" if seed is None else f" with seed {seed}")
+                         + " has a log yet")
     tiles = []
     for entry in chosen:
         data = load_run(entry.folder)

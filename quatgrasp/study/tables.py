@@ -1,4 +1,4 @@
-"""The comparison: a sweep folder plus a best-known file -> tables per object and method, and a plot.
+"""The search statistics of a sweep folder: tables per object and method, and the best-so-far plot.
 
 Everything is computed from the runs' own logs (every evaluation), so the tables also show how fast each
 method gets there: evaluations to the first success and to the first rim grasp, and the best-so-far
@@ -8,7 +8,6 @@ point and that did not yank the object off its place; *success* is any held lift
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -28,7 +27,6 @@ from quatgrasp.sim.objective import RIM_GRASP_OBJECTIVE, is_rim_grasp  # noqa: E
 
 #: How close a rim point of the sweep must be to the best-known file's to be the same point (metres).
 RIM_POINT_TOLERANCE = 1e-6
-COMPARISON_MD, COMPARISON_JSON, BEST_SO_FAR_PNG = "comparison.md", "comparison.json", "best_so_far.png"
 
 
 @dataclass(frozen=True)
@@ -46,6 +44,7 @@ class RimSearch:
     epsilons: np.ndarray
     statuses: tuple[str, ...]
     results_version: int  # of the run (quatgrasp.RESULTS_VERSION when it was made)
+    local_success: float | None = None  # the recommended grasp's robustness study (summary.json), if any
 
     @property
     def complete(self) -> bool:
@@ -72,7 +71,8 @@ def load_searches(sweep_dir: Path, method_axis: str = "optimizer") -> list[RimSe
     """Every (run, rim point) search of a sweep folder, read from the runs' MCAP logs.
 
     The object is the run's config name, the method its `method_axis` matrix value (the optimiser's
-    label in the paper sweep). Runs without a log yet are left out.
+    label in the study's sweep). Runs without a log yet are left out. The local success of each rim
+    point's recommended grasp comes from the run's summary.json (None when it has no study).
     """
     searches = []
     for entry in SweepFolder(sweep_dir).read().runs:
@@ -83,6 +83,9 @@ def load_searches(sweep_dir: Path, method_axis: str = "optimizer") -> list[RimSe
         method = entry.matrix_values.get(method_axis, config["optimizer"]["method"])
         records, _ = folder.read_evaluations()
         results_version = run_results_version(folder.path)
+        summary = folder.read_summary() or {"rim_points": []}
+        local = {int(point["rim_index"]): (point.get("robustness") or {}).get("local_success_rate")
+                 for point in summary["rim_points"]}
         by_rim: dict[int, list[dict[str, Any]]] = {}
         for record in records:  # screened orientations cost no budget: the curves count simulated grasps
             if not record.get("screened"):
@@ -95,7 +98,8 @@ def load_searches(sweep_dir: Path, method_axis: str = "optimizer") -> list[RimSe
                 budget=int(config["optimizer"]["budget"]),
                 objectives=np.array([record["objective"] for record in rim_records], dtype=float),
                 epsilons=np.array([record["epsilon"] for record in rim_records], dtype=float),
-                statuses=tuple(record["status"] for record in rim_records), results_version=results_version))
+                statuses=tuple(record["status"] for record in rim_records), results_version=results_version,
+                local_success=local.get(rim_index)))
     return searches
 
 
@@ -104,7 +108,7 @@ def _median(values: Sequence[float]) -> float | None:
     return float(np.median(finite)) if finite else None
 
 
-def _known_entry(search: RimSearch, best_known: dict[tuple[str, int], dict[str, Any]]) -> dict[str, Any] | None:
+def known_entry(search: RimSearch, best_known: dict[tuple[str, int], dict[str, Any]]) -> dict[str, Any] | None:
     """The best-known entry of a search's rim point; InputError when the files disagree on where it is."""
     entry = best_known.get((search.object, search.rim_index))
     if entry is None:
@@ -136,7 +140,7 @@ def comparison_rows(searches: Sequence[RimSearch], best_known: dict[tuple[str, i
         rim_grasp = [search.first(is_rim_grasp(search.objectives)) for search in members]
         best_objectives = [float(search.objectives.max()) for search in members]
         best_epsilons = [float(search.epsilons[search.best_index]) for search in members]
-        known = [_known_entry(search, best_known) for search in members]
+        known = [known_entry(search, best_known) for search in members]
         gaps = [entry["best_objective"] - value for entry, value in zip(known, best_objectives) if entry]
         shares = [value / entry["best_epsilon"] for entry, value in zip(known, best_epsilons)
                   if entry and entry["best_epsilon"] > 0 and math.isfinite(value)]
@@ -205,9 +209,9 @@ def best_so_far_figure(searches: Sequence[RimSearch],
     if best_known is not None:
         axis = axes.flat[len(objects)]
         for method in methods:
-            gaps = [np.maximum(_known_entry(search, best_known)["best_objective"] - search.best_so_far[:budget], 1e-3)
+            gaps = [np.maximum(known_entry(search, best_known)["best_objective"] - search.best_so_far[:budget], 1e-3)
                     for search in searches if search.method == method and search.complete
-                    and _known_entry(search, best_known) is not None]
+                    and known_entry(search, best_known) is not None]
             if gaps:
                 axis.plot(evaluations, np.median(gaps, axis=0), label=method, linewidth=1.2)
         axis.set_yscale("log")
@@ -222,43 +226,3 @@ def best_so_far_figure(searches: Sequence[RimSearch],
     axes.flat[0].legend(fontsize=6, loc="lower right")
     figure.tight_layout()
     return figure
-
-
-def write_study(sweep_dir: Path, best_known_paths: Path | Sequence[Path], out_dir: Path) -> list[Path]:
-    """Write comparison.md, comparison.json and best_so_far.png for a sweep folder into `out_dir`.
-
-    With several best-known files, each rim point's yardstick is the best entry among them. The runs and
-    every best-known file must share one results version (InputError naming the file otherwise).
-    """
-    from quatgrasp.study.best_known import merge_best_known
-
-    if isinstance(best_known_paths, (str, Path)):
-        best_known_paths = [best_known_paths]
-
-    logged = load_searches(sweep_dir)
-    searches = [search for search in logged if search.complete]
-    if not searches:
-        raise InputError(f"{sweep_dir}: no rim point of this sweep has finished its budget yet")
-    versions = sorted({search.results_version for search in searches})
-    if len(versions) > 1:
-        raise InputError(f"{sweep_dir}: its runs mix results versions {versions}; compare runs of one version")
-    best_known = merge_best_known([Path(path) for path in best_known_paths], results_version=versions[0])
-    per_object = comparison_rows(searches, best_known)
-    overall = comparison_rows(searches, best_known, group_by="all")
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    seeds = sorted({search.seed for search in searches})
-    unfinished = len(logged) - len(searches)
-    header = (f"Sweep `{Path(sweep_dir).name}`: {len(searches)} finished searches (run x rim point; "
-              f"{unfinished} unfinished left out), seeds {seeds}; best known: the best per rim point of "
-              f"{', '.join(f'`{Path(path).name}`' for path in best_known_paths)}. Rim grasp = objective >= {RIM_GRASP_OBJECTIVE:g} (local, "
-              "undisturbed success).\n\n")
-    markdown = header + "All objects:\n\n" + markdown_table(overall) + "\nPer object:\n\n" + markdown_table(per_object)
-    paths = [out_dir / COMPARISON_MD, out_dir / COMPARISON_JSON, out_dir / BEST_SO_FAR_PNG]
-    paths[0].write_text(markdown, encoding="utf-8")
-    paths[1].write_text(json.dumps({"overall": overall, "per_object": per_object}, indent=1) + "\n",
-                        encoding="utf-8")
-    figure = best_so_far_figure(searches, best_known)
-    figure.savefig(paths[2], dpi=80)
-    plt.close(figure)
-    return paths

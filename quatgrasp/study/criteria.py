@@ -1,0 +1,244 @@
+"""The study's judgement: per-search scores against the yardsticks, paired comparisons, and the criteria.
+
+Every search (one rim point of one run: object, rim index, optimiser seed, method) is scored on
+  (1) its recommended grasp's local success under perturbation (the run's 50-trial study), and whether
+      that reaches R* - `ROBUST_TOLERANCE` (R*: the best-known file's best local success at that point);
+  (2) whether its best grasp is a rim grasp (objective >= 3: a local, undisturbed success);
+  (3) the epsilon of its best grasp after half its budget and after all of it (simulated grasps only,
+      screened ones do not count), as a share of the best-known epsilon: 0 when the best so far is not a
+      rim grasp, a negative epsilon counting as 0;
+  (4) per object, how many of its rim points have a rim grasp with epsilon > 0 in the median seed (of an
+      even number of seeds the lower middle one), among the points where the best-known search found one.
+The base method (BaMSOO at its defaults) is paired with each peer on the same (object, rim point, seed);
+the intervals are `quatgrasp.study.bootstrap`'s, resampling rim points.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from quatgrasp.sim.objective import RIM_GRASP_OBJECTIVE
+from quatgrasp.study.bootstrap import LEVEL, RESAMPLES, SEED, clustered_interval
+from quatgrasp.study.tables import RimSearch, known_entry
+
+#: How far below R* a recommended grasp's local success may be and still count as reaching it.
+ROBUST_TOLERANCE = 0.05
+#: The criteria: shares of the base method's searches, and rim points per object.
+ROBUST_SHARE_NEEDED = 0.80
+RIM_GRASP_SHARE_NEEDED = 0.95
+POINTS_PER_OBJECT_NEEDED = 4
+#: The paired metrics, in table order: (key, title). The criteria pair on the first and the third.
+PAIRED_METRICS = (("local_success", "local success"), ("reaches_robust", f"reaches R* - {ROBUST_TOLERANCE:g}"),
+                  ("rim_grasp", "rim grasp"), ("epsilon_share_half", "eps share, half budget"),
+                  ("epsilon_share_full", "eps share, full budget"))
+
+
+def known_rim_epsilon(entry: dict[str, Any] | None) -> float | None:
+    """The best-known epsilon a search's is a share of: that of a rim grasp with epsilon > 0, else None."""
+    if entry is None or entry["best_objective"] < RIM_GRASP_OBJECTIVE or not entry["best_epsilon"] > 0:
+        return None
+    return float(entry["best_epsilon"])
+
+
+def rim_epsilon(search: RimSearch, evaluations: int | None = None) -> float:
+    """The epsilon of the best grasp among the first `evaluations` (all by default) if it is a rim grasp
+    with epsilon > 0, else 0: what the search has of the yardstick's kind of grasp."""
+    objectives = search.objectives[:evaluations]
+    best = int(np.argmax(objectives))
+    return max(float(search.epsilons[best]), 0.0) if objectives[best] >= RIM_GRASP_OBJECTIVE else 0.0
+
+
+def score_search(search: RimSearch, entry: dict[str, Any] | None) -> dict[str, Any]:
+    """One search's scores (module docstring) against its rim point's best-known `entry` (None: none)."""
+    robust = None if entry is None else entry.get("robust_local_success")
+    known = known_rim_epsilon(entry)
+    half = max(1, search.budget // 2)
+    return {
+        "object": search.object, "rim_index": search.rim_index, "seed": search.seed, "method": search.method,
+        "local_success": search.local_success,
+        "robust_yardstick": robust,
+        "reaches_robust": (None if robust is None or search.local_success is None
+                           else float(search.local_success >= robust - ROBUST_TOLERANCE)),
+        "rim_grasp": float(search.objectives.max() >= RIM_GRASP_OBJECTIVE),
+        "rim_epsilon": rim_epsilon(search),
+        "epsilon_share_half": None if known is None else rim_epsilon(search, half) / known,
+        "epsilon_share_full": None if known is None else rim_epsilon(search) / known,
+        "known_rim_grasp": known is not None,
+    }
+
+
+def _mean(values: Sequence[float | None]) -> float | None:
+    present = [value for value in values if value is not None]
+    return float(np.mean(present)) if present else None
+
+
+def method_rows(scores: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per method over every object: searches and the mean of each score (over the searches that have it)."""
+    rows = []
+    for method in sorted({score["method"] for score in scores}):
+        members = [score for score in scores if score["method"] == method]
+        rows.append({"method": method, "searches": len(members),
+                     "with_robust_yardstick": sum(score["reaches_robust"] is not None for score in members),
+                     **{key: _mean([score[key] for score in members]) for key, _ in PAIRED_METRICS}})
+    return rows
+
+
+def paired_rows(scores: Sequence[dict[str, Any]], base: str) -> list[dict[str, Any]]:
+    """Per peer of `base`: each metric's mean difference base - peer over the (object, rim point, seed)
+    both searched and both have the metric for, with its rim-point-clustered bootstrap interval."""
+    by_method: dict[str, dict[tuple[str, int, int], dict[str, Any]]] = {}
+    for score in scores:
+        by_method.setdefault(score["method"], {})[(score["object"], score["rim_index"], score["seed"])] = score
+    base_scores = by_method.get(base, {})
+    rows = []
+    for peer in sorted(method for method in by_method if method != base):
+        row: dict[str, Any] = {"peer": peer}
+        for key, _ in PAIRED_METRICS:
+            pairs = [(mine[key] - theirs[key], search[:2]) for search, mine in sorted(base_scores.items())
+                     if (theirs := by_method[peer].get(search)) is not None
+                     and mine[key] is not None and theirs[key] is not None]
+            row[key] = clustered_interval([diff for diff, _ in pairs], [cluster for _, cluster in pairs])
+        rows.append(row)
+    return rows
+
+
+def object_rows(scores: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per object and method: of the rim points with a best-known rim grasp (epsilon > 0), how many have a
+    rim grasp with epsilon > 0 in the method's median seed."""
+    rows = []
+    for object_name in sorted({score["object"] for score in scores}):
+        mine = [score for score in scores if score["object"] == object_name]
+        eligible = sorted({score["rim_index"] for score in mine if score["known_rim_grasp"]})
+        points = sorted({score["rim_index"] for score in mine})
+        row: dict[str, Any] = {"object": object_name, "rim_points": len(points), "eligible": len(eligible),
+                               "needed": min(POINTS_PER_OBJECT_NEEDED, len(eligible)), "methods": {}}
+        for method in sorted({score["method"] for score in mine}):
+            held = 0
+            for rim_index in eligible:
+                values = sorted(score["rim_epsilon"] for score in mine
+                                if score["method"] == method and score["rim_index"] == rim_index)
+                held += bool(values) and values[(len(values) - 1) // 2] > 0
+            row["methods"][method] = held
+        rows.append(row)
+    return rows
+
+
+def _criterion(name: str, text: str, value: float | None, needed: float, detail: str) -> dict[str, Any]:
+    return {"name": name, "text": text, "value": value, "needed": needed,
+            "passed": None if value is None else bool(value >= needed), "detail": detail}
+
+
+def criteria(scores: Sequence[dict[str, Any]], paired: Sequence[dict[str, Any]], objects: Sequence[dict[str, Any]],
+             base: str) -> list[dict[str, Any]]:
+    """The study's criteria for `base`, each with its value, what it needs and pass / fail (None: no data)."""
+    mine = [score for score in scores if score["method"] == base]
+    robust = [score["reaches_robust"] for score in mine if score["reaches_robust"] is not None]
+    rim = [score["rim_grasp"] for score in mine]
+    found = [
+        _criterion("reaches_robust", f"{base}'s recommended grasp holds locally at least R* - "
+                   f"{ROBUST_TOLERANCE:g} on at least {ROBUST_SHARE_NEEDED:.0%} of its searches",
+                   float(np.mean(robust)) if robust else None, ROBUST_SHARE_NEEDED,
+                   f"{int(sum(robust))} of {len(robust)} searches (those at rim points with an R*)"),
+        _criterion("rim_grasp", f"{base} ends with a rim grasp on at least {RIM_GRASP_SHARE_NEEDED:.0%} of its "
+                   "searches", float(np.mean(rim)) if rim else None, RIM_GRASP_SHARE_NEEDED,
+                   f"{int(sum(rim))} of {len(rim)} searches"),
+    ]
+    for row in objects:
+        held = row["methods"].get(base)
+        found.append(_criterion(
+            f"points:{row['object']}", f"{row['object']}: {base} has a rim grasp with eps > 0 in the median "
+            f"seed at {POINTS_PER_OBJECT_NEEDED} of the rim points with a best-known one (all when fewer)",
+            None if held is None or not row["eligible"] else float(held), float(row["needed"]),
+            f"{held} of {row['eligible']} rim points (of {row['rim_points']})"))
+    for row in paired:
+        intervals = [row["local_success"], row["rim_grasp"]]
+        lows = [interval["low"] for interval in intervals]
+        found.append({
+            "name": f"ahead:{row['peer']}", "text": f"{base} ahead of {row['peer']} on local success and on rim "
+            f"grasps, both paired {LEVEL:.0%} intervals above zero", "value": None if None in lows else min(lows),
+            "needed": 0.0, "passed": None if None in lows else bool(min(lows) > 0),
+            "detail": "lower bounds: local success {}, rim grasp {}".format(*(
+                "-" if low is None else f"{low:+.3f}" for low in lows))})
+    return found
+
+
+def yardstick_rows(best_known: dict[tuple[str, int], dict[str, Any]],
+                   searches: Sequence[RimSearch]) -> list[dict[str, Any]]:
+    """The yardsticks of the rim points the searches searched: best-known objective and epsilon, and R*."""
+    keys = sorted({(search.object, search.rim_index) for search in searches})
+    return [{"object": name, "rim_index": rim, "best_objective": entry["best_objective"],
+             "best_epsilon": entry["best_epsilon"], "robust_local_success": entry.get("robust_local_success"),
+             "robust_candidates": len(entry.get("robust_candidates") or [])}
+            for name, rim in keys if (entry := best_known.get((name, rim))) is not None]
+
+
+def judgement(searches: Sequence[RimSearch], best_known: dict[tuple[str, int], dict[str, Any]],
+              base: str) -> dict[str, Any]:
+    """Everything comparison.json holds of the study's protocol: scores, tables and criteria."""
+    scores = [score_search(search, known_entry(search, best_known)) for search in searches]
+    paired = paired_rows(scores, base)
+    objects = object_rows(scores)
+    verdicts = criteria(scores, paired, objects, base)
+    return {"base": base, "bootstrap": {"resamples": RESAMPLES, "seed": SEED, "level": LEVEL, "cluster": "rim point"},
+            "robust_tolerance": ROBUST_TOLERANCE, "criteria": verdicts,
+            "passed": all(verdict["passed"] is True for verdict in verdicts),
+            "methods": method_rows(scores), "paired": paired, "objects": objects,
+            "yardsticks": yardstick_rows(best_known, searches), "searches": scores}
+
+
+def _cell(value: float | None, form: str) -> str:
+    return "-" if value is None else form.format(value)
+
+
+def _interval(interval: dict[str, Any]) -> str:
+    if interval["mean"] is None:
+        return "-"
+    return f"{interval['mean']:+.3f} [{interval['low']:+.3f}, {interval['high']:+.3f}]"
+
+
+def judgement_markdown(result: dict[str, Any], half: int, full: int) -> str:
+    """The criteria and the protocol's tables as Markdown (half and full: the budgets of metric 3)."""
+    base = result["base"]
+    verdict = {True: "**pass**", False: "**fail**", None: "n/a"}
+    lines = [f"**Verdict: {'pass' if result['passed'] else 'fail'}** (every criterion must pass).", "",
+             "| criterion | value | needs | verdict | detail |", "|---|---|---|---|---|"]
+    for item in result["criteria"]:
+        ratio = item["name"] in ("reaches_robust", "rim_grasp")
+        form = "{:.0%}" if ratio else ("{:+.3f}" if item["name"].startswith("ahead:") else "{:.0f}")
+        needs = (f">= {item['needed']:.0%}" if ratio else "> 0" if item["name"].startswith("ahead:")
+                 else f">= {item['needed']:.0f}")
+        lines.append(f"| {item['text']} | {_cell(item['value'], form)} | {needs} | {verdict[item['passed']]} | "
+                     f"{item['detail']} |")
+    titles = [title.replace("half budget", f"{half}").replace("full budget", f"{full}") for _, title in PAIRED_METRICS]
+    lines += ["", "Per method, all objects (means over searches; eps share at "
+              f"{half} and {full} simulated grasps):", "",
+              "| method | searches | with R* | " + " | ".join(titles) + " |", "|---" * (3 + len(titles)) + "|"]
+    for row in result["methods"]:
+        cells = [_cell(row[key], "{:.0%}" if key in ("reaches_robust", "rim_grasp") else "{:.3f}")
+                 for key, _ in PAIRED_METRICS]
+        lines.append(f"| {row['method']} | {row['searches']} | {row['with_robust_yardstick']} | " + " | ".join(cells) + " |")
+    bootstrap = result["bootstrap"]
+    lines += ["", f"Paired against {base} ({base} minus peer, same object, rim point and seed; mean "
+              f"[{bootstrap['level']:.0%} interval], {bootstrap['resamples']} bootstrap resamples of rim points, "
+              f"seed {bootstrap['seed']}):", "",
+              "| peer | pairs | " + " | ".join(titles) + " |", "|---" * (2 + len(titles)) + "|"]
+    for row in result["paired"]:
+        cells = [_interval(row[key]) for key, _ in PAIRED_METRICS]
+        lines.append(f"| {row['peer']} | {row['rim_grasp']['pairs']} | " + " | ".join(cells) + " |")
+    methods = sorted({method for row in result["objects"] for method in row["methods"]})
+    lines += ["", "Rim points with a rim grasp of eps > 0 in the median seed, of those with a best-known one:",
+              "", "| object | best known has one | " + " | ".join(methods) + " |", "|---" * (2 + len(methods)) + "|"]
+    for row in result["objects"]:
+        cells = [str(row["methods"].get(method, "-")) for method in methods]
+        lines.append(f"| {row['object']} | {row['eligible']} of {row['rim_points']} | " + " | ".join(cells) + " |")
+    lines += ["", "The yardsticks (R*: best local success of the best-known search's top distinct rim grasps):", "",
+              "| object | rim | best-known objective | best-known eps | R* | rim grasps measured for R* |",
+              "|---|---|---|---|---|---|"]
+    for row in result["yardsticks"]:
+        lines.append(f"| {row['object']} | {row['rim_index']} | {row['best_objective']:.4f} | "
+                     f"{row['best_epsilon']:.4f} | {_cell(row['robust_local_success'], '{:.2f}')} | "
+                     f"{row['robust_candidates']} |")
+    return "\n".join(lines) + "\n"
