@@ -36,18 +36,14 @@ bench: $(STAMP)
 	$(QG) bench --overhead configs/example.yaml --out runs/bench
 	$(PY) -m pytest -m slow
 
-## The paper's study: every method on the bundled goblets and pans (resumable), set against the best-known
-## grasps (the better per rim point of two grid searches, 5000 and 1500 rotations, each computed once if
-## missing), into docs/study/.
+## The study: the yardsticks of the test split (best-known grasps and R* per rim point, made once if missing),
+## every method on the test split (resumable), then the criteria, tables and figures into docs/study/.
 docs/study/best_known.json: | $(STAMP)
-	$(QG) best-known configs/sweeps/paper.yaml --grid 5000 --refine 300 --out $@
+	$(QG) best-known configs/sweeps/heldout.yaml --grid 5000 --refine 300 --robust 20 --out $@
 
-docs/study/best_known_grid1500.json: | $(STAMP)
-	$(QG) best-known configs/sweeps/paper.yaml --grid 1500 --refine 150 --out $@
-
-study: $(STAMP) docs/study/best_known.json docs/study/best_known_grid1500.json
-	$(QG) sweep configs/sweeps/paper.yaml --out runs
-	$(QG) study runs/paper --best-known docs/study/best_known.json --best-known docs/study/best_known_grid1500.json --out docs/study
+study: $(STAMP) docs/study/best_known.json
+	$(QG) sweep configs/sweeps/heldout.yaml --out runs
+	$(QG) study runs/heldout --best-known docs/study/best_known.json --out docs/study
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis

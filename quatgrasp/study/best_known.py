@@ -206,7 +206,7 @@ def best_known(paths: Sequence[Path], out: Path, grid: int = 5000, refine: int =
             if robust:
                 value = result["robust_local_success"]
                 robust_text = (f", R* {value:.2f} of {len(result['robust_candidates'])} rim grasps"
-                               if value is not None else ", no rim grasp on the grid for R*")
+                               if value is not None else ", no rim grasp for R*")
             echo(f"[{done}/{len(tasks)}] {result['object']} rim {result['rim_index']}: best objective "
                  f"{result['best_objective']:.4f}, epsilon {result['best_epsilon']:.4g} ({result['status']})"
                  f"{robust_text} in {result['wall_time_s']:.0f} s")
