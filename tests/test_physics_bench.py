@@ -91,7 +91,6 @@ def test_model_edits_reach_the_compiled_scene_and_only_it(box_and_hand):
     assert pad_condims(GraspSimulator(obj, gripper)) != {4}  # the edit does not leak into later scenes
 
 
-
 @pytest.mark.parametrize("name, solver", [("solver_cg", mujoco.mjtSolver.mjSOL_CG),
                                           ("solver_pgs", mujoco.mjtSolver.mjSOL_PGS)])
 def test_solver_edits_switch_the_solver_and_converge_on_a_clear_grasp(box_and_hand, name, solver):
@@ -107,6 +106,7 @@ def test_solver_edits_switch_the_solver_and_converge_on_a_clear_grasp(box_and_ha
     # well inside the 1 micrometre shift's median epsilon change (2e-6, docs/physics.md)
     assert other.epsilon == pytest.approx(plain.epsilon, abs=1e-6)
     assert other.slip == pytest.approx(plain.slip, abs=1e-6)
+
 
 def test_candidate_selection_and_unknown_names():
     noise = select_candidates("noise")
