@@ -1,3 +1,3 @@
-from quatgrasp.cli import app
+from quatgrasp.cli import entry
 
-app()
+entry()

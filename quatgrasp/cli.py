@@ -6,6 +6,7 @@ Exit codes: 0 success, 1 a verdict failed (e.g. `sweep --fail-under`), 2 bad inp
 from __future__ import annotations
 
 import os
+import sys
 
 # One OpenBLAS thread per process unless the user chose otherwise. The optimisers' matrices are small (a GP
 # of a few hundred points), so a second BLAS thread only idles, spinning on a core a worker needs: one
@@ -77,3 +78,21 @@ app.command("best-known")(best_known_command)
 from quatgrasp.study.command import study_command  # noqa: E402 - registered after the app exists
 
 app.command("study")(study_command)
+
+
+def entry() -> None:
+    """The console command: the app, whose Ctrl-C exit is made 130 for certain.
+
+    MuJoCo's bindings run Python code through `PyRun_String`; when Ctrl-C's KeyboardInterrupt is raised in
+    there, CPython remembers it as unhandled and, at exit, kills itself with SIGINT, although the command
+    handled the interrupt and closed its log. So exit 130 leaves the process directly, once the output
+    is flushed (the logs are closed before the command raises it).
+    """
+    try:
+        app()
+    except SystemExit as exit_:
+        if exit_.code == 130:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(130)
+        raise
