@@ -1,15 +1,13 @@
 """Where work runs: in this process, in local worker processes, or on a Dask cluster, behind one interface.
 
-`submit(fn, payload)` sends one unit of work and returns its job id; `results(on_message)` yields
-`(job, result)` as units finish, after calling `on_message(job, body)`, in this process, for every message
-the unit streamed on the way. A unit is a picklable module-level function `fn(payload, worker)`; the
-`Worker` it gets streams messages (`worker.emit(body)`) and keeps expensive objects such as simulators
-across units (`worker.cached(key, build)`, a few per worker thread, keyed by what defines them).
+`submit(fn, payload)` sends one unit of work and returns its job id; `results()` yields `(job, result)`
+as units finish, and `map_unordered(fn, payloads)` yields `(index into payloads, result)`. A unit is a
+picklable module-level function `fn(payload, worker)` whose return value is its result; the `Worker` it
+gets keeps expensive objects such as simulators across units (`worker.cached(key, build)`, a few per
+worker thread, keyed by what defines them).
 
 A unit whose worker dies (killed, out of memory) is run again elsewhere, at most `MAX_WORKER_LOSSES`
-times; only the units on that worker are lost. The messages it had already streamed are not delivered
-twice: units must be deterministic in what they emit (the n-th message of a re-run stands for the n-th of
-the lost run), as seeded searches are. A unit that raises fails the caller with that exception.
+times; only the units on that worker are lost. A unit that raises fails the caller with that exception.
 """
 
 from __future__ import annotations
@@ -39,14 +37,13 @@ from quatgrasp.errors import InputError
 MAX_WORKER_LOSSES = 3
 #: Objects kept per worker thread by `Worker.cached` (a simulator holds a compiled MuJoCo model).
 CACHE_SIZE = 4
-#: How long the Dask executor waits between looks at its message queue and futures (seconds).
+#: How long the Dask executor waits between looks at its futures (seconds).
 POLL_INTERVAL_S = 0.05
 # prctl option: the signal a Linux process receives when its parent dies (<linux/prctl.h>).
 PR_SET_PDEATHSIG = 1
 
 T = TypeVar("T")
 Unit = Callable[[Any, "Worker"], Any]
-OnMessage = Callable[[int, Any], None]
 
 _thread_state = threading.local()
 
@@ -71,16 +68,7 @@ def cached(key: str, build: Callable[[], T]) -> T:
 
 
 class Worker:
-    """What a unit of work sees of the worker running it: a message stream and the worker's cache."""
-
-    def __init__(self, send: Callable[[int, Any], None]) -> None:
-        self._send = send
-        self.emitted = 0
-
-    def emit(self, body: Any) -> None:
-        """Stream `body` to the submitting process (it arrives before the unit's result)."""
-        self._send(self.emitted, body)
-        self.emitted += 1
+    """What a unit of work sees of the worker running it: the worker's cache."""
 
     def cached(self, key: str, build: Callable[[], T]) -> T:
         """The worker thread's object for `key` (see `quatgrasp.workers.cached`)."""
@@ -88,7 +76,7 @@ class Worker:
 
 
 class Executor(Protocol):
-    """Runs units of work somewhere and streams their messages and results back to this process."""
+    """Runs units of work somewhere and hands their results back to this process."""
 
     workers: int
 
@@ -96,8 +84,8 @@ class Executor(Protocol):
         """Queue `fn(payload, worker)`; returns its job id."""
         ...
 
-    def results(self, on_message: OnMessage | None = None) -> Iterator[tuple[int, Any]]:
-        """Yield `(job, result)` of the submitted units as they finish; messages go to `on_message` first."""
+    def results(self) -> Iterator[tuple[int, Any]]:
+        """Yield `(job, result)` of the submitted units as they finish."""
         ...
 
     def close(self, interrupted: bool = False) -> None:
@@ -108,16 +96,10 @@ class Executor(Protocol):
 class _Base:
     """`map_unordered` and the context manager, shared by every executor."""
 
-    def map_unordered(self, fn: Unit, payloads: Sequence[Any],
-                      on_message: Callable[[int, Any], None] | None = None) -> Iterator[tuple[int, Any]]:
-        """Yield `(index into payloads, result)` in completion order; `on_message(index, body)` as they stream."""
+    def map_unordered(self, fn: Unit, payloads: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        """Yield `(index into payloads, result)` in completion order."""
         index_of = {self.submit(fn, payload): index for index, payload in enumerate(payloads)}
-
-        def forward(job: int, body: Any) -> None:
-            if on_message is not None:
-                on_message(index_of[job], body)
-
-        for job, result in self.results(forward):
+        for job, result in self.results():
             yield index_of[job], result
 
     def __enter__(self):
@@ -125,26 +107,6 @@ class _Base:
 
     def __exit__(self, kind: type[BaseException] | None, *exc: object) -> None:
         self.close(interrupted=kind is not None)
-
-
-class _Deliveries:
-    """Per job, how many messages reached the caller: a re-run's repeats of them are dropped."""
-
-    def __init__(self) -> None:
-        self.delivered: collections.Counter[int] = collections.Counter()
-
-    def message(self, job: int, seq: int, body: Any, on_message: OnMessage | None) -> None:
-        if seq == self.delivered[job]:
-            self.delivered[job] += 1
-            if on_message is not None:
-                on_message(job, body)
-        elif seq > self.delivered[job]:
-            raise RuntimeError(f"job {job}: message {seq} arrived before message {self.delivered[job]}")
-
-    def check_done(self, job: int, emitted: int) -> None:
-        if emitted < self.delivered.pop(job, 0):
-            raise RuntimeError(f"job {job}: its re-run emitted fewer messages than the lost run had streamed; "
-                               "units must emit the same messages each time they run")
 
 
 class InlineExecutor(_Base):
@@ -161,11 +123,10 @@ class InlineExecutor(_Base):
         self._queue.append((job, fn, payload))
         return job
 
-    def results(self, on_message: OnMessage | None = None) -> Iterator[tuple[int, Any]]:
+    def results(self) -> Iterator[tuple[int, Any]]:
         while self._queue:
             job, fn, payload = self._queue.popleft()
-            send = (lambda seq, body, job=job: on_message(job, body)) if on_message else (lambda seq, body: None)
-            yield job, fn(payload, Worker(send))
+            yield job, fn(payload, Worker())
 
     def close(self, interrupted: bool = False) -> None:
         self._queue.clear()
@@ -185,7 +146,7 @@ def become_worker() -> None:
 
 
 def _serve(connection: multiprocessing.connection.Connection) -> None:
-    """A local worker process: run the units the parent sends, streaming messages and the result back."""
+    """A local worker process: run the units the parent sends, sending each one's result (or error) back."""
     become_worker()
     while True:
         try:
@@ -195,10 +156,9 @@ def _serve(connection: multiprocessing.connection.Connection) -> None:
         if request is None:
             return
         job, fn, payload = request
-        worker = Worker(lambda seq, body, job=job: connection.send(("message", job, seq, body)))
         try:
-            result = fn(payload, worker)
-            connection.send(("done", job, worker.emitted, result))
+            result = fn(payload, Worker())
+            connection.send(("done", job, result))
         except BaseException as error:  # noqa: BLE001 - every failure goes back to the parent
             connection.send(("error", job, _picklable(error)))
 
@@ -237,8 +197,8 @@ class _Process:
 class LocalExecutor(_Base):
     """Local worker processes (spawned, so no MuJoCo or GL state is inherited), one pipe each.
 
-    Each worker has its own pipe, so a worker killed in the middle of a message damages nothing the
-    others use; its unit goes back to the front of the queue and a fresh process takes its place.
+    Each worker has its own pipe, so a worker killed in the middle of sending its result damages nothing
+    the others use; its unit goes back to the front of the queue and a fresh process takes its place.
     """
 
     def __init__(self, jobs: int | None = None) -> None:
@@ -248,7 +208,6 @@ class LocalExecutor(_Base):
         self._queue: collections.deque[tuple[int, Unit, Any]] = collections.deque()
         self._units: dict[int, tuple[Unit, Any]] = {}
         self._losses: collections.Counter[int] = collections.Counter()
-        self._deliveries = _Deliveries()
         self._ids = itertools.count()
 
     def submit(self, fn: Unit, payload: Any) -> int:
@@ -295,7 +254,7 @@ class LocalExecutor(_Base):
             raise RuntimeError(f"job {job} lost its worker {self._losses[job]} times; giving up")
         self._queue.appendleft((job, *self._units[job]))
 
-    def results(self, on_message: OnMessage | None = None) -> Iterator[tuple[int, Any]]:
+    def results(self) -> Iterator[tuple[int, Any]]:
         while self._queue or any(worker.job is not None for worker in self._processes):
             self._dispatch()
             busy = [worker for worker in self._processes if worker.job is not None]
@@ -305,26 +264,21 @@ class LocalExecutor(_Base):
                 by_handle[worker.process.sentinel] = worker
             ready = multiprocessing.connection.wait(list(by_handle))
             for worker in {id(by_handle[handle]): by_handle[handle] for handle in ready}.values():
-                finished = self._read(worker, on_message)
+                finished = self._read(worker)
                 if finished is not None:
                     self._dispatch()  # the freed worker starts its next unit while the caller handles this one
                     yield finished
 
-    def _read(self, worker: _Process, on_message: OnMessage | None) -> tuple[int, Any] | None:
-        """Handle what a worker sent; a finished unit's `(job, result)`, None if it is still running or died."""
+    def _read(self, worker: _Process) -> tuple[int, Any] | None:
+        """Handle what a worker sent; its finished unit's `(job, result)`, None if it is still running or died."""
         try:
-            while worker.connection.poll():
-                kind, job, *rest = worker.connection.recv()
-                if kind == "message":
-                    self._deliveries.message(job, rest[0], rest[1], on_message)
-                elif kind == "error":
-                    worker.job = None
-                    raise rest[0]
-                else:
-                    self._deliveries.check_done(job, rest[0])
-                    worker.job = None
-                    self._units.pop(job, None)
-                    return job, rest[1]
+            if worker.connection.poll():
+                kind, job, value = worker.connection.recv()
+                worker.job = None
+                if kind == "error":
+                    raise value
+                self._units.pop(job, None)
+                return job, value
         except (EOFError, OSError, pickle.UnpicklingError):
             pass
         if not worker.process.is_alive():
@@ -351,27 +305,22 @@ class LocalExecutor(_Base):
         self._processes.clear()
 
 
-def _dask_unit(fn: Unit, payload: Any, job: int, queue_name: str) -> tuple[int, Any]:
-    """A unit on a Dask worker: messages go through a distributed queue; returns (messages emitted, result)."""
-    from distributed import Queue
-
-    messages = Queue(queue_name)
-    worker = Worker(lambda seq, body: messages.put((job, seq, body)))
-    result = fn(payload, worker)
-    return worker.emitted, result
+def _dask_unit(fn: Unit, payload: Any) -> Any:
+    """A unit on a Dask worker, with that worker's cache."""
+    return fn(payload, Worker())
 
 
 class DaskExecutor(_Base):
     """Units sent to a Dask distributed scheduler (`dask scheduler`, `dask worker ADDRESS` on each machine).
 
-    The workers need quatgrasp installed (`pip install 'quatgrasp[cluster]'`). Messages travel back through
-    a distributed queue, results as the futures' values. The scheduler itself reruns a unit whose worker
-    died (up to its `distributed.scheduler.allowed-failures`); `retries` also reruns units that raised.
+    The workers need quatgrasp installed (`pip install 'quatgrasp[cluster]'`); results come back as the
+    futures' values. The scheduler itself reruns a unit whose worker died (up to its
+    `distributed.scheduler.allowed-failures`); `retries` also reruns units that raised.
     """
 
     def __init__(self, address: str, connect_timeout_s: float = 10.0, retries: int = 1) -> None:
         try:
-            from distributed import Client, Queue
+            from distributed import Client
         except ImportError as error:
             raise InputError(
                 f"--scheduler {address}: Dask is not installed; install the extra: pip install 'quatgrasp[cluster]'"
@@ -390,10 +339,8 @@ class DaskExecutor(_Base):
             self._client.close()
             raise
         self.workers = max(1, sum(self._client.nthreads().values()))
-        self._queue_name = f"quatgrasp-messages-{uuid.uuid4().hex}"
-        self._messages = Queue(self._queue_name, client=self._client)
+        self._key_prefix = f"quatgrasp-{uuid.uuid4().hex}"
         self._futures: dict[int, Any] = {}
-        self._deliveries = _Deliveries()
         self._ids = itertools.count()
 
     def _check_workers(self, timeout_s: float) -> None:
@@ -411,30 +358,18 @@ class DaskExecutor(_Base):
 
     def submit(self, fn: Unit, payload: Any) -> int:
         job = next(self._ids)
-        self._futures[job] = self._client.submit(_dask_unit, fn, payload, job, self._queue_name, pure=False,
-                                                 retries=self.retries, key=f"{self._queue_name}-{job}")
+        self._futures[job] = self._client.submit(_dask_unit, fn, payload, pure=False, retries=self.retries,
+                                                 key=f"{self._key_prefix}-{job}")
         return job
 
-    def _drain(self, on_message: OnMessage | None) -> int:
-        """Deliver the queued messages; how many there were."""
-        items = self._messages.get(batch=True)
-        for job, seq, body in items:
-            self._deliveries.message(job, seq, body, on_message)
-        return len(items)
-
-    def results(self, on_message: OnMessage | None = None) -> Iterator[tuple[int, Any]]:
+    def results(self) -> Iterator[tuple[int, Any]]:
         while self._futures:
-            received = self._drain(on_message)
             done = [job for job, future in self._futures.items() if future.done()]
             for job in done:
-                emitted, result = self._futures[job].result()
-                while self._deliveries.delivered[job] < emitted:  # its last messages may still be on the way
-                    if not self._drain(on_message):
-                        time.sleep(POLL_INTERVAL_S / 5)
-                self._deliveries.check_done(job, emitted)
+                result = self._futures[job].result()
                 self._futures.pop(job).release()
                 yield job, result
-            if not received and not done:
+            if not done:
                 time.sleep(POLL_INTERVAL_S)
 
     def close(self, interrupted: bool = False) -> None:

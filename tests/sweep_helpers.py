@@ -76,23 +76,19 @@ def comparable_rows(rows: list[dict]) -> list[tuple]:
                    row["evaluations"], row["first_success"]) for row in rows)
 
 
-def factorial_counting_up(n: int, worker) -> int:
-    """A unit that streams 1..n and returns n!."""
+def factorial(n: int, worker) -> int:
+    """A unit that returns n!."""
     import math
 
-    for step in range(1, n + 1):
-        worker.emit(step)
     return math.factorial(n)
 
 
 def die_once_then_double(task: tuple[str, int], worker) -> int:
-    """A unit that streams its value, kills its worker the first time its marker file is missing, then works."""
+    """A unit that kills its worker the first time its marker file is missing, then returns twice its value."""
     import os
 
     marker, value = Path(task[0]), task[1]
-    worker.emit(value)
     if not marker.exists():
         marker.write_text("died once")
         os._exit(1)
-    worker.emit(-value)
     return 2 * value

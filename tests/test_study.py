@@ -167,7 +167,7 @@ def test_best_known_task_reports_the_best_of_its_own_evaluations(tmp_path: Path)
     config = targets_of([write_base_config(tmp_path)])[0]
     task = tasks_of([config], 5, 0)[0]
     assert isinstance(task, BestKnownTask)
-    entry = run_best_known_task(task, Worker(lambda seq, body: None))
+    entry = run_best_known_task(task, Worker())
     assert entry["evaluations"] == 5 and entry["best_objective"] == entry["grid_best_objective"]
 
 

@@ -17,7 +17,7 @@ import pytest
 
 from quatgrasp.experiment.log import read_evaluations
 from quatgrasp.workers import DaskExecutor
-from sweep_helpers import comparable_rows, factorial_counting_up, invoke, write_base_config, write_sweep
+from sweep_helpers import comparable_rows, factorial, invoke, write_base_config, write_sweep
 
 pytest.importorskip("distributed")
 
@@ -81,14 +81,11 @@ def dask_cluster(tmp_path: Path) -> Iterator[Cluster]:
             _stop(process)
 
 
-def test_dask_executor_runs_units_on_both_workers_and_streams_their_messages(dask_cluster: Cluster):
-    messages: dict[int, list[int]] = {}
+def test_dask_executor_counts_both_workers_and_returns_every_result_once(dask_cluster: Cluster):
     with DaskExecutor(dask_cluster.address) as executor:
         assert executor.workers == 2
-        results = dict(executor.map_unordered(factorial_counting_up, [3, 4, 5, 6, 7],
-                                              lambda index, body: messages.setdefault(index, []).append(body)))
-    assert results == {0: 6, 1: 24, 2: 120, 3: 720, 4: 5040}
-    assert messages == {index: list(range(1, n + 1)) for index, n in enumerate([3, 4, 5, 6, 7])}
+        results = list(executor.map_unordered(factorial, [3, 4, 5, 6, 7]))
+    assert sorted(results) == [(0, 6), (1, 24), (2, 120), (3, 720), (4, 5040)]
 
 
 def test_dask_sweep_gives_the_same_results_as_local_processes(tmp_path: Path, dask_cluster: Cluster):

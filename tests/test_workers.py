@@ -1,4 +1,4 @@
-"""`quatgrasp.workers`: units of work in this process or local worker processes, messages, caches, dead workers."""
+"""`quatgrasp.workers`: units of work in this process or local worker processes, results, caches, dead workers."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 
 from quatgrasp.errors import InputError
 from quatgrasp.workers import CACHE_SIZE, InlineExecutor, LocalExecutor, Worker, cached, make_executor
-from sweep_helpers import die_once_then_double, factorial_counting_up
+from sweep_helpers import die_once_then_double, factorial
 
 
 def fail_on_three(n: int, worker: Worker) -> int:
@@ -27,26 +27,17 @@ def pid_and_builds(key: str, worker: Worker) -> tuple[int, int]:
 
 
 @pytest.mark.parametrize("executor", [InlineExecutor, lambda: LocalExecutor(2)], ids=["inline", "local"])
-def test_messages_stream_before_their_result_and_in_order(executor):
-    seen: list[tuple[int, int]] = []
-    finished: dict[int, list] = {}
+def test_every_result_comes_back_once_with_the_index_of_its_payload(executor):
     with executor() as running:
-        for index, result in running.map_unordered(factorial_counting_up, [4, 2, 5],
-                                                   lambda index, body: seen.append((index, body))):
-            finished[index] = [body for where, body in seen if where == index]
-            assert result == [24, 2, 120][index]
-    assert finished == {0: [1, 2, 3, 4], 1: [1, 2], 2: [1, 2, 3, 4, 5]}
+        results = list(running.map_unordered(factorial, [4, 2, 5, 3]))
+    assert sorted(results) == [(0, 24), (1, 2), (2, 120), (3, 6)]
 
 
-def test_a_dead_worker_costs_only_its_unit_and_messages_arrive_once(tmp_path: Path):
+def test_a_dead_worker_costs_only_its_unit(tmp_path: Path):
     tasks = [(str(tmp_path / "marker"), value) for value in range(1, 7)]
-    messages: list[tuple[int, int]] = []
     with LocalExecutor(2) as executor:
-        results = dict(executor.map_unordered(die_once_then_double, tasks,
-                                              lambda index, body: messages.append((index, body))))
-    assert results == {index: 2 * (index + 1) for index in range(6)}
-    assert sorted(messages) == sorted([(index, index + 1) for index in range(6)]
-                                      + [(index, -(index + 1)) for index in range(6)])
+        results = list(executor.map_unordered(die_once_then_double, tasks))
+    assert sorted(results) == [(index, 2 * (index + 1)) for index in range(6)]
 
 
 @pytest.mark.parametrize("executor", [InlineExecutor, lambda: LocalExecutor(2)], ids=["inline", "local"])
