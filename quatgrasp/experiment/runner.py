@@ -2,12 +2,12 @@
 
 Everything that can fail on bad input (config, mesh, decomposition, gripper, rim points) is checked before
 the run folder is created, so a bad run leaves nothing behind. The rim points run as a sweep's do
-(`quatgrasp.experiment.execute` on a `quatgrasp.workers` executor): workers stream their evaluation
-records back and the parent alone writes `evaluations.mcap`, flushing after each one; a rim point whose
-worker dies is searched again. `resume_run` salvages
+(`quatgrasp.experiment.execute` on a `quatgrasp.workers` executor): the parent holds every rim point's
+search and alone writes `evaluations.mcap`, flushing after each record, while the workers simulate the
+grasps it asks for; a request whose worker dies is simulated again. `resume_run` salvages
 an interrupted log, replays it and writes salvaged plus new records to a new file, renamed into place.
-Each rim point's robustness study (its best grasp under perturbation) runs in the same worker after the
-search; the parent logs it on /quatgrasp/robustness, and a resume reuses the logged one.
+Each rim point's robustness study (its best grasp under perturbation) follows its search, its parts
+spread over the workers; the parent logs it on /quatgrasp/robustness, and a resume reuses the logged one.
 """
 
 from __future__ import annotations
