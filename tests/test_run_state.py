@@ -32,6 +32,13 @@ def study(rim_index: int, best_iteration: int) -> dict:
     return {"rim_index": rim_index, "best_iteration": best_iteration, "success_rate": 0.5}
 
 
+def search_done(session: RunSession, outcome: RimOutcome) -> None:
+    """A search as `execute` reports it: each record logged as it is told, then the outcome."""
+    for item in outcome.records:
+        session.log_record(item)
+    session.finish_rim(outcome)
+
+
 def test_replay_stops_at_the_first_gap_and_keeps_screened_records_beyond_the_budget():
     logged = [record(0, 1), record(0, 2), record(0, 4), record(1, 2), record(2, 1), record(2, 2), record(2, 3),
               {**record(2, 4), "screened": True}, record(2, 6)]
@@ -44,9 +51,9 @@ def test_replay_stops_at_the_first_gap_and_keeps_screened_records_beyond_the_bud
 def test_a_search_ended_by_the_screen_limit_is_complete_with_fewer_simulated_grasps(tmp_path: Path):
     session = RunSession(tmp_path, CONFIG, RIM_POINTS[:1])
     screened = [{**record(0, i), "screened": True} for i in (1, 2)]
-    session.accept(RimOutcome(0, tuple(RIM_POINTS[0]), screened + [record(0, 3)], 0.1))
+    search_done(session, RimOutcome(0, tuple(RIM_POINTS[0]), screened + [record(0, 3)], 0.1))
     assert not session.complete  # one simulated grasp of three, and the screen limit not reached
-    session.accept(RimOutcome(0, tuple(RIM_POINTS[0]), screened + [record(0, 3)], 0.1, screen_limit_reached=True))
+    session.finish_rim(RimOutcome(0, tuple(RIM_POINTS[0]), screened + [record(0, 3)], 0.1, screen_limit_reached=True))
     summary = session.finish()
     assert summary["complete"] and summary["evaluations"] == 1 and summary["screened"] == 2
     assert summary["rim_points"][0]["evaluations"] == 1 and summary["rim_points"][0]["screened"] == 2
@@ -64,9 +71,10 @@ def test_a_resumed_session_keeps_only_finished_points_studies_and_completes_the_
     session.open()
     assert session.log_path == tmp_path / (LOG_FILE + RESUME_SUFFIX) and session.log_path.is_file()
     session.finish_rim(RimOutcome(0, tuple(RIM_POINTS[0]), list(tasks[0].replay), 0.5, study(0, 3)))
-    session.log_record(record(1, 2))  # streamed by a worker before its outcome arrives
-    session.accept(RimOutcome(1, tuple(RIM_POINTS[1]), [record(1, i) for i in (1, 2, 3)], 0.25, study(1, 1)))
-    session.accept(RimOutcome(2, tuple(RIM_POINTS[2]), [record(2, i) for i in (1, 2, 3)], 0.125))
+    session.log_record(record(1, 2))  # rim 1 replays iteration 1 and logs only its new records
+    session.log_record(record(1, 3))
+    session.finish_rim(RimOutcome(1, tuple(RIM_POINTS[1]), [record(1, i) for i in (1, 2, 3)], 0.25, study(1, 1)))
+    search_done(session, RimOutcome(2, tuple(RIM_POINTS[2]), [record(2, i) for i in (1, 2, 3)], 0.125))
     summary = session.finish(elapsed_s=1.0)
 
     assert not session.log_path.exists()  # the .resuming copy was renamed over the log
@@ -94,10 +102,10 @@ def test_an_interrupted_session_leaves_an_incomplete_log_and_counts_streamed_tim
     assert summary["wall_time_s"] == pytest.approx(0.02)  # no elapsed time given: the sum of the rim points' times
 
 
-def test_a_fresh_session_opens_its_log_in_place_on_the_first_outcome(tmp_path: Path):
+def test_a_fresh_session_opens_its_log_in_place_on_the_first_record(tmp_path: Path):
     fresh = RunSession(tmp_path / "fresh", CONFIG, RIM_POINTS[:1])
     (tmp_path / "fresh").mkdir()
-    fresh.accept(RimOutcome(0, tuple(RIM_POINTS[0]), [record(0, i) for i in (1, 2, 3)], 0.1))
+    search_done(fresh, RimOutcome(0, tuple(RIM_POINTS[0]), [record(0, i) for i in (1, 2, 3)], 0.1))
     assert fresh.is_open and fresh.log_path == tmp_path / "fresh" / LOG_FILE
     assert fresh.finish()["complete"] and read_evaluations(tmp_path / "fresh" / LOG_FILE)[1]
 
@@ -156,7 +164,7 @@ def test_a_run_folder_without_results_version_is_version_1(tmp_path: Path):
 
 def test_a_run_folder_of_another_results_version_is_refused_naming_both_versions(tmp_path: Path):
     session = RunSession(tmp_path, CONFIG, RIM_POINTS[:1])
-    session.accept(RimOutcome(0, tuple(RIM_POINTS[0]), [record(0, i) for i in (1, 2, 3)], 0.1))
+    search_done(session, RimOutcome(0, tuple(RIM_POINTS[0]), [record(0, i) for i in (1, 2, 3)], 0.1))
     summary = session.finish()
     assert summary["results_version"] == RESULTS_VERSION and run_results_version(tmp_path) == RESULTS_VERSION
     newer = RESULTS_VERSION + 1

@@ -143,16 +143,6 @@ class RunSession:
         self.open().write(record)
         self.new_records[record["rim_index"]].append(record)
 
-    def accept(self, outcome: RimOutcome) -> None:
-        """Log a finished rim point's records not logged yet, then finish it."""
-        self.open()
-        index = outcome.rim_index
-        logged = {record["iteration"] for record in self.replay[index] + tuple(self.new_records[index])}
-        for record in outcome.records:
-            if record["iteration"] not in logged:
-                self.log_record(record)
-        self.finish_rim(outcome)
-
     def finish_rim(self, outcome: RimOutcome) -> None:
         """Keep a rim point's outcome and log its robustness study unless it is the kept one."""
         if outcome.robustness is not None and outcome.robustness != self.studies.get(outcome.rim_index):
