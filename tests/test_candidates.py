@@ -66,7 +66,8 @@ def test_a_run_returns_ranked_candidates_and_studies_the_recommended_one(tmp_pat
     config = tmp_path / "goblet.yaml"
     config.write_text(f"name: goblet\nobject: {{mesh: {model_path('objects/goblet_tall.stl')}}}\n"
                       "rim_points: {count: 1, seed: 0}\noptimizer: {budget: 30}\n"
-                      "robustness: {trials: 4, candidates: 3, candidate_trials: 3}\n", encoding="utf-8")
+                      "robustness: {trials: 4, candidates: 3, candidate_trials: 3, finalists: 0}\n",
+                      encoding="utf-8")
     result = CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "runs"), "--jobs", "1"],
                                 catch_exceptions=False)
     assert result.exit_code == 0, result.stderr
@@ -92,3 +93,47 @@ def test_a_run_returns_ranked_candidates_and_studies_the_recommended_one(tmp_pat
         best = max(range(len(candidates)), key=lambda i: (candidates[i]["local_success_rate"],
                                                            candidates[i]["success_rate"], candidates[i]["epsilon"], -i))
         assert recommended == best
+
+
+def _fabricated(request, local: int, success: int):
+    """A RobustnessResult for a TrialsRequest part: the first `local` trials rim successes, then successes."""
+    from quatgrasp.analysis.robustness import RobustnessResult
+
+    count = request.part[1] - request.part[0]
+    statuses = tuple("success" if i < success else "object_slipped" for i in range(count))
+    zeros = np.zeros((count, 3))
+    return RobustnessResult(count, 0.005, 5.0, 0.3, request.seed, statuses, np.zeros(count),
+                            np.arange(count) < local, zeros, zeros, np.ones(count))
+
+
+def test_finalists_get_more_trials_and_the_recommended_one_is_the_best_over_both_rounds():
+    from quatgrasp.experiment.config import RobustnessConfig
+    from quatgrasp.experiment.tasks import FINALIST_SEED_OFFSET, RANKING_SEED_OFFSET, robustness_stage
+
+    angles = np.deg2rad([0.0, 30.0, 60.0, 90.0])
+    quaternions = [rotation_vector_quaternions(np.array([0.0, 0.0, a])) for a in angles]
+    records = [grasp(i + 1, q, 3.6 - 0.01 * i) for i, q in enumerate(quaternions)]
+    settings = {**RobustnessConfig().model_dump(), "trials": 6, "candidates": 4, "candidate_trials": 10,
+                "finalists": 2, "finalist_trials": 10}
+    stage = robustness_stage({"optimizer": {"seed": 7}, "robustness": settings}, 0, np.zeros(3), records)
+    first = stage.send(None)
+    assert {r.seed for r in first} == {7 + RANKING_SEED_OFFSET} and len(first) == 4
+    first_round = {0: 6, 1: 9, 2: 9, 3: 2}  # candidates 1 and 2 are the finalists (tied: 2 by order)
+    second = stage.send([_fabricated(r, first_round[[list(q) for q in quaternions].index(list(r.quaternion))], 10)
+                         for r in first])
+    assert {r.seed for r in second} == {7 + FINALIST_SEED_OFFSET}
+    assert [list(r.quaternion) for r in second] == [records[1]["quaternion"], records[2]["quaternion"]]
+    second_round = {1: 4, 2: 10}  # over both rounds: 13 of 20 against 19 of 20
+    study = stage.send([_fabricated(r, second_round[[list(q) for q in quaternions].index(list(r.quaternion))], 10)
+                        for r in second])
+    assert [r.quaternion for r in study] == [tuple(records[2]["quaternion"])] and study[0].seed == 7
+    try:
+        stage.send([_fabricated(study[0], 6, 6)])
+    except StopIteration as stop:
+        record = stop.value
+    assert record["recommended"] == 2 and record["local_success_rate"] == 1.0
+    assert [c["trials"] for c in record["candidates"]] == [10, 20, 20, 10]
+    assert [c["finalist"] for c in record["candidates"]] == [False, True, True, False]
+    assert [c["local_success_rate"] for c in record["candidates"]] == [0.6, 0.65, 0.95, 0.2]
+    assert record["ranking"] == {key: settings[key] for key in ("candidates", "candidate_trials", "finalists",
+                                                                "finalist_trials", "candidate_separation_deg")}

@@ -4,7 +4,10 @@ One simulation's best objective is a knife edge: turned by half a degree, many b
 rim point's answer is not its single best sample but `candidates`: the top k distinct grasps of the best
 objective band (at least `separation_deg` apart, so they are different regions, not one grasp twice), each
 re-simulated under the robustness perturbations, and `recommended`: the candidate that stays a local
-(rim) success most often, ties going to the higher nominal epsilon. Every method gets the same stage.
+(rim) success most often, ties going to the higher nominal epsilon. A few trials per candidate tell a
+grasp that holds in 9 of 10 from one that holds in 5, not from one that holds in 10, so the most robust
+few (the finalists) get more trials before one is recommended: a small successive-halving round, as in
+best-arm identification. Every method gets the same stage.
 """
 
 from __future__ import annotations
@@ -48,8 +51,8 @@ def select_candidates(records: Sequence[dict[str, Any]], count: int = 5,
     return chosen
 
 
-def recommend(studies: Sequence[dict[str, Any]], epsilons: Sequence[float]) -> int:
-    """Index of the most robust candidate: highest local success rate under perturbation, then highest
+def robustness_order(studies: Sequence[dict[str, Any]], epsilons: Sequence[float]) -> list[int]:
+    """Candidate indices, most robust first: highest local success rate under perturbation, then highest
     success rate, then highest nominal epsilon, then the earlier candidate."""
     def key(index: int) -> tuple[float, float, float, int]:
         study = studies[index]
@@ -57,4 +60,9 @@ def recommend(studies: Sequence[dict[str, Any]], epsilons: Sequence[float]) -> i
         success = study.get("success_rate")
         return (local if local is not None else -1.0, success if success is not None else -1.0,
                 float(epsilons[index]), -index)
-    return max(range(len(studies)), key=key)
+    return sorted(range(len(studies)), key=key, reverse=True)
+
+
+def recommend(studies: Sequence[dict[str, Any]], epsilons: Sequence[float]) -> int:
+    """Index of the most robust candidate (the first of `robustness_order`)."""
+    return robustness_order(studies, epsilons)[0]

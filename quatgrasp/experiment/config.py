@@ -157,13 +157,16 @@ class RobustnessConfig(_Section):
     Position noise is the radius (m) of a ball around the rim point, angle noise the largest rotation
     (degrees), friction scale the half-width of the factor range [1 - s, 1 + s]. First the `candidates`
     best distinct grasps of the best band (at least `candidate_separation_deg` apart) are perturbed
-    `candidate_trials` times each and the most robust is recommended; then `trials` fresh perturbations
-    study the recommended grasp (with `candidates: 1`, the best grasp, unranked).
+    `candidate_trials` times each; the `finalists` most robust of them get `finalist_trials` more (0 or 1:
+    no second round) and the most robust finalist is recommended; then `trials` fresh perturbations study the
+    recommended grasp (with `candidates: 1`, the best grasp, unranked).
     """
 
     trials: int = Field(50, ge=0)
-    candidates: int = Field(5, ge=1, le=50)
+    candidates: int = Field(8, ge=1, le=50)
     candidate_trials: int = Field(10, ge=1)
+    finalists: int = Field(2, ge=0, le=50)
+    finalist_trials: int = Field(20, ge=1)
     candidate_separation_deg: float = Field(15.0, ge=0, le=180, allow_inf_nan=False)
     position_noise: float = Field(0.005, ge=0, allow_inf_nan=False)
     angle_noise_deg: float = Field(5.0, ge=0, le=180, allow_inf_nan=False)

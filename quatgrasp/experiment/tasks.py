@@ -234,8 +234,12 @@ def rim_search(task: RimTask, simulator, emit: Callable[[dict[str, Any]], None] 
 # Settings of the perturbation itself (the rest of the `robustness` section chooses what is perturbed).
 NOISE_KEYS = ("position_noise", "angle_noise_deg", "friction_scale")
 # The candidates' ranking trials use a seed of their own, so the study of the recommended grasp sees
-# perturbations that did not choose it.
+# perturbations that did not choose it; the finalists' extra trials use another (draws depend on the count,
+# so they cannot continue the first round's).
 RANKING_SEED_OFFSET = 1_000_003
+FINALIST_SEED_OFFSET = 2 * RANKING_SEED_OFFSET
+#: The settings of the ranking, logged with a study so that a resumed run knows whether it still holds.
+RANKING_KEYS = ("candidates", "candidate_trials", "finalists", "finalist_trials", "candidate_separation_deg")
 
 
 def robustness_settings(config: dict[str, Any]) -> dict[str, Any] | None:
@@ -244,24 +248,26 @@ def robustness_settings(config: dict[str, Any]) -> dict[str, Any] | None:
     return dict(settings) if settings and settings.get("trials", 0) > 0 else None
 
 
-def candidate_entry(record: dict[str, Any], ranking: dict[str, Any]) -> dict[str, Any]:
-    """A candidate as logged and summarised: which evaluation, its pose and score, its perturbed trials."""
+def candidate_entry(record: dict[str, Any], ranking: dict[str, Any], finalist: bool) -> dict[str, Any]:
+    """A candidate as logged and summarised: which evaluation, its pose and score, its perturbed trials
+    (both rounds' for a finalist)."""
     return {"iteration": record["iteration"], "quaternion": record["quaternion"],
             "objective": record["objective"], "epsilon": record["epsilon"], "volume": reported_volume(record),
             "status": record["status"],
             "best_grasp": {key: record.get(key) for key in GRASP_KEYS}, "trials": ranking["trials"],
-            "success_rate": ranking["success_rate"], "local_success_rate": ranking["local_success_rate"]}
+            "success_rate": ranking["success_rate"], "local_success_rate": ranking["local_success_rate"],
+            "finalist": finalist}
 
 
 def _same_study(logged: dict[str, Any], seed: int, candidates: Sequence[dict[str, Any]],
                 settings: dict[str, Any]) -> bool:
     """Whether a logged robustness record was made for these candidates with these settings and seed."""
-    ranked_trials = settings["candidate_trials"] if len(candidates) > 1 else settings["trials"]
     logged_candidates = logged.get("candidates") or []
     return (logged.get("seed") == seed
-            and [(c.get("iteration"), c.get("quaternion"), c.get("trials")) for c in logged_candidates]
-            == [(c["iteration"], c["quaternion"], ranked_trials) for c in candidates]
-            and all(logged.get(key) == settings[key] for key in ("trials", *NOISE_KEYS)))
+            and [(c.get("iteration"), c.get("quaternion")) for c in logged_candidates]
+            == [(c["iteration"], c["quaternion"]) for c in candidates]
+            and all(logged.get(key) == settings[key] for key in ("trials", *NOISE_KEYS))
+            and logged.get("ranking") == {key: settings[key] for key in RANKING_KEYS})
 
 
 #: Trials per unit of work in a perturbation study, so a study's trials spread over the workers.
@@ -282,14 +288,15 @@ def robustness_stage(config: dict[str, Any], rim_index: int, rim_point: np.ndarr
     """Candidates re-ranked under perturbation, then the full robustness study of the recommended one.
 
     The candidates are the top `robustness.candidates` distinct grasps of the best band
-    (`quatgrasp.analysis.candidates`), each perturbed `candidate_trials` times; with one candidate there
-    is nothing to rank and the study is of the best grasp. A generator like `rim_search`: it yields the
-    trials it needs (every candidate's at once, then the study's) and returns the MCAP record (None when
-    disabled or nothing was evaluated). A `logged` record of the same candidates and settings is returned
-    as it is (resume does not repeat it); every trial is seeded from the optimiser's seed, so a recomputed
-    one is identical anyway.
+    (`quatgrasp.analysis.candidates`), each perturbed `candidate_trials` times; the `finalists` most robust
+    get `finalist_trials` more (a second seed) and the recommended grasp is the most robust finalist over
+    both rounds. With one candidate there is nothing to rank and the study is of the best grasp. A
+    generator like `rim_search`: it yields the trials it needs (a round's at once, then the study's) and
+    returns the MCAP record (None when disabled or nothing was evaluated). A `logged` record of the same
+    candidates and settings is returned as it is (resume does not repeat it); every trial is seeded from
+    the optimiser's seed, so a recomputed one is identical anyway.
     """
-    from quatgrasp.analysis.candidates import recommend, select_candidates
+    from quatgrasp.analysis.candidates import robustness_order, select_candidates
     from quatgrasp.analysis.robustness import join_parts
 
     settings = robustness_settings(config)
@@ -302,21 +309,42 @@ def robustness_stage(config: dict[str, Any], rim_index: int, rim_point: np.ndarr
         return logged
     started = time.perf_counter()
     noise = {key: settings[key] for key in NOISE_KEYS}
-    recommended = 0
+    epsilons = [c["epsilon"] for c in candidates]
+    recommended, finalists, results = 0, [], []
     if len(candidates) > 1:
-        parts = [study_requests(rim_point, c["quaternion"], settings["candidate_trials"],
-                                seed + RANKING_SEED_OFFSET, noise) for c in candidates]
-        answers = yield [request for requests in parts for request in requests]
-        rankings, offset = [], 0
-        for requests in parts:
-            rankings.append(join_parts(answers[offset:offset + len(requests)]).summary())
-            offset += len(requests)
-        recommended = recommend(rankings, [c["epsilon"] for c in candidates])
+        results = yield from _perturbed(rim_point, [c["quaternion"] for c in candidates],
+                                        settings["candidate_trials"], seed + RANKING_SEED_OFFSET, noise)
+        order = robustness_order([result.summary() for result in results], epsilons)
+        finalists = sorted(order[:settings["finalists"]]) if settings["finalists"] > 1 else []
+        if finalists:
+            extra = yield from _perturbed(rim_point, [candidates[i]["quaternion"] for i in finalists],
+                                          settings["finalist_trials"], seed + FINALIST_SEED_OFFSET, noise)
+            for index, more in zip(finalists, extra):
+                results[index] = join_parts([results[index], more])
+            pooled = robustness_order([results[i].summary() for i in finalists], [epsilons[i] for i in finalists])
+            recommended = finalists[pooled[0]]
+        else:
+            recommended = order[0]
     chosen = candidates[recommended]
     study = join_parts((yield study_requests(rim_point, chosen["quaternion"], settings["trials"], seed, noise)))
-    if len(candidates) == 1:  # nothing to rank: the lone candidate's figures are those of its study
-        rankings = [study.summary()]
+    rankings = [result.summary() for result in results] if results else [study.summary()]
+    # (with one candidate there is nothing to rank: its figures are those of its study)
     return {"rim_index": rim_index, "rim_point": [float(value) for value in rim_point],
             "best_iteration": chosen["iteration"], "quaternion": chosen["quaternion"], **study.to_dict(),
-            "candidates": [candidate_entry(c, r) for c, r in zip(candidates, rankings)],
-            "recommended": recommended, "wall_time_s": time.perf_counter() - started}
+            "candidates": [candidate_entry(c, r, i in finalists) for i, (c, r) in enumerate(zip(candidates, rankings))],
+            "recommended": recommended, "ranking": {key: settings[key] for key in RANKING_KEYS},
+            "wall_time_s": time.perf_counter() - started}
+
+
+def _perturbed(rim_point: np.ndarray, quaternions: Sequence[Sequence[float]], trials: int, seed: int,
+               noise: dict[str, float]) -> Generator[list[Request], list[Any], list[Any]]:
+    """One round of perturbation studies, `trials` each with `seed`, all yielded at once; their results."""
+    from quatgrasp.analysis.robustness import join_parts
+
+    parts = [study_requests(rim_point, q, trials, seed, noise) for q in quaternions]
+    answers = yield [request for requests in parts for request in requests]
+    results, offset = [], 0
+    for requests in parts:
+        results.append(join_parts(answers[offset:offset + len(requests)]))
+        offset += len(requests)
+    return results
