@@ -13,6 +13,7 @@ times; only the units on that worker are lost. A unit that raises fails the call
 from __future__ import annotations
 
 import collections
+import importlib
 import itertools
 import multiprocessing
 import multiprocessing.connection
@@ -145,9 +146,12 @@ def become_worker() -> None:
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
-def _serve(connection: multiprocessing.connection.Connection) -> None:
-    """A local worker process: run the units the parent sends, sending each one's result (or error) back."""
+def _serve(connection: multiprocessing.connection.Connection, preload: tuple[str, ...] = ()) -> None:
+    """A local worker process: import `preload` (while the parent prepares its first units), then run the
+    units the parent sends, sending each one's result (or error) back."""
     become_worker()
+    for module in preload:
+        importlib.import_module(module)
     while True:
         try:
             request = connection.recv()
@@ -197,18 +201,23 @@ class _Process:
 class LocalExecutor(_Base):
     """Local worker processes (spawned, so no MuJoCo or GL state is inherited), one pipe each.
 
-    Each worker has its own pipe, so a worker killed in the middle of sending its result damages nothing
-    the others use; its unit goes back to the front of the queue and a fresh process takes its place.
+    Every worker starts at once and imports the `preload` modules before its first unit, so a worker's
+    start-up (a second or more of imports) overlaps whatever the parent does before it submits. Each worker
+    has its own pipe, so a worker killed in the middle of sending its result damages nothing the others use;
+    its unit goes back to the front of the queue and a fresh process takes its place.
     """
 
-    def __init__(self, jobs: int | None = None) -> None:
+    def __init__(self, jobs: int | None = None, preload: Sequence[str] = ()) -> None:
         self.workers = max(1, jobs if jobs is not None else default_jobs())
         self._context = multiprocessing.get_context("spawn")
+        self._preload = tuple(preload)
         self._processes: list[_Process] = []
         self._queue: collections.deque[tuple[int, Unit, Any]] = collections.deque()
         self._units: dict[int, tuple[Unit, Any]] = {}
         self._losses: collections.Counter[int] = collections.Counter()
         self._ids = itertools.count()
+        for _ in range(self.workers):
+            self._spawn()
 
     def submit(self, fn: Unit, payload: Any) -> int:
         job = next(self._ids)
@@ -219,7 +228,7 @@ class LocalExecutor(_Base):
     def _spawn(self) -> _Process:
         parent, child = self._context.Pipe()
         with _sigint_ignored():
-            process = self._context.Process(target=_serve, args=(child,), daemon=True)
+            process = self._context.Process(target=_serve, args=(child, self._preload), daemon=True)
             process.start()
         child.close()
         worker = _Process(process, parent)
@@ -398,10 +407,11 @@ def _check_reachable(address: str, timeout_s: float) -> None:
         raise InputError(f"--scheduler {address}: cannot reach the Dask scheduler ({reason})") from error
 
 
-def make_executor(jobs: int | None = None, scheduler: str | None = None) -> InlineExecutor | LocalExecutor | DaskExecutor:
+def make_executor(jobs: int | None = None, scheduler: str | None = None,
+                  preload: Sequence[str] = ()) -> InlineExecutor | LocalExecutor | DaskExecutor:
     """The Dask executor when a scheduler address is given; else this process for one job, else local processes.
 
-    `jobs` defaults to one per core (`default_jobs`).
+    `jobs` defaults to one per core (`default_jobs`); local workers import `preload` as they start.
     """
     if jobs is not None and jobs < 1:
         raise InputError(f"--jobs: must be at least 1, got {jobs}")
@@ -410,4 +420,4 @@ def make_executor(jobs: int | None = None, scheduler: str | None = None) -> Inli
             raise InputError("--jobs: not used with --scheduler (the cluster's workers decide); give one of them")
         return DaskExecutor(scheduler)
     jobs = jobs if jobs is not None else default_jobs()
-    return InlineExecutor() if jobs == 1 else LocalExecutor(jobs)
+    return InlineExecutor() if jobs == 1 else LocalExecutor(jobs, preload)

@@ -53,6 +53,24 @@ def test_a_worker_builds_a_cached_object_once_and_reuses_it_across_units():
     assert [count for _, count in results] == [1, 2, 1, 3]
 
 
+def loaded(module: str, worker: Worker) -> tuple[int, bool]:
+    """This worker's process id and whether `module` was imported before this unit ran."""
+    import sys
+
+    return os.getpid(), module in sys.modules
+
+
+def test_local_workers_start_at_once_and_import_their_preload_before_the_first_unit():
+    module = "quatgrasp.report.plots"  # imported by nothing a worker runs (it needs matplotlib)
+    with LocalExecutor(2, preload=[module]) as executor:
+        started = [worker.process.pid for worker in executor._processes]
+        assert len(started) == 2 and all(worker.process.is_alive() for worker in executor._processes)
+        results = [result for _, result in executor.map_unordered(loaded, [module] * 4)]
+    assert {pid for pid, _ in results} <= set(started) and all(imported for _, imported in results)
+    with LocalExecutor(1) as executor:
+        assert [result for _, result in executor.map_unordered(loaded, [module])][0][1] is False
+
+
 def test_the_cache_keeps_the_most_recently_used_objects():
     builds: list[str] = []
     keys = [f"test-cache-{index}" for index in range(CACHE_SIZE + 1)]

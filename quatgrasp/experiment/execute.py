@@ -33,8 +33,11 @@ SIMULATOR_SECTIONS = ("object", "gripper", "sim")
 #: Units kept out per worker before the next session starts: enough that a worker never waits for the
 #: parent to tell a batch and ask the next.
 UNITS_PER_WORKER = 2
+#: What a worker process imports as it starts (`make_executor(preload=...)`): everything `perform` needs
+#: to build a simulator, so the imports overlap the parent's own set-up instead of delaying the first unit.
+WORKER_MODULES = ("quatgrasp.experiment.execute", "quatgrasp.objects", "quatgrasp.sim")
 
-__all__ = ["SIMULATOR_SECTIONS", "UNITS_PER_WORKER", "WorkUnit", "execute", "localize_paths", "perform",
+__all__ = ["SIMULATOR_SECTIONS", "UNITS_PER_WORKER", "WORKER_MODULES", "WorkUnit", "execute", "localize_paths", "perform",
            "simulator_for", "simulator_key"]
 
 

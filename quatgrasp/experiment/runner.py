@@ -23,11 +23,11 @@ import numpy as np
 
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import Config, load_config
-from quatgrasp.experiment.execute import execute, simulator_for
+from quatgrasp.experiment.execute import WORKER_MODULES, execute, simulator_for
 from quatgrasp.experiment.folders import CONFIG_FILE, LOG_FILE, RunFolder
 from quatgrasp.experiment.run_state import RunSession, check_results_version, simulated_count
 from quatgrasp.experiment.tasks import build_object, rim_points_of
-from quatgrasp.workers import make_executor
+from quatgrasp.workers import Executor, make_executor
 
 
 __all__ = ["CONFIG_FILE", "LOG_FILE", "Prepared", "RunInterrupted", "RunProgress", "new_run_dir",
@@ -91,15 +91,21 @@ def new_run_dir(out_dir: Path, name: str) -> Path:
             continue
 
 
-def _run(run_dir: Path, prepared: Prepared, salvaged: Sequence[dict[str, Any]], jobs: int | None,
+def workers_for(jobs: int | None, scheduler: str | None) -> Executor:
+    """Where a run's grasps are simulated: this process for `jobs` 1, else local worker processes (default
+    one per core), or the Dask cluster at `scheduler`. Made before the run is prepared, so the workers
+    start while this process loads the object."""
+    return make_executor(jobs, scheduler, preload=WORKER_MODULES)
+
+
+def _run(run_dir: Path, prepared: Prepared, salvaged: Sequence[dict[str, Any]], executor: Executor,
          progress: RunProgress | None, salvaged_robustness: Sequence[dict[str, Any]] = (),
-         resuming: bool = False, scheduler: str | None = None) -> None:
-    """Search every rim point, writing salvaged then new records to the log and then summary.json.
+         resuming: bool = False) -> None:
+    """Search every rim point on `executor`, writing salvaged then new records to the log and then summary.json.
 
     The bookkeeping (what is replayed, which salvaged studies are kept, the `.resuming` copy when
     `resuming`, completeness, wall times) is `RunSession`'s, and the execution `execute`'s: both are the
-    sweep's too. One unit of work (or `jobs` 1) runs in this process, else on local worker processes
-    (default one per core) or on the Dask cluster at `scheduler`.
+    sweep's too.
     """
     started = time.perf_counter()
     session = RunSession(run_dir, prepared.resolved, prepared.rim_points, salvaged, salvaged_robustness, resuming)
@@ -110,8 +116,7 @@ def _run(run_dir: Path, prepared: Prepared, salvaged: Sequence[dict[str, Any]], 
     on_record = None if progress is None else (lambda _session, record: progress.update(record))
     try:
         session.open()
-        with make_executor(jobs, scheduler) as executor:
-            execute([session], executor, on_record=on_record)
+        execute([session], executor, on_record=on_record)
     finally:
         if progress is not None:
             progress.close()
@@ -121,13 +126,14 @@ def _run(run_dir: Path, prepared: Prepared, salvaged: Sequence[dict[str, Any]], 
 def run_experiment(config: Config, out_dir: Path, jobs: int | None = None,
                    progress: RunProgress | None = None, scheduler: str | None = None) -> Path:
     """Run `config` in a new folder inside `out_dir` and return that folder (also after Ctrl-C, via raise)."""
-    prepared = prepare(config)
-    run_dir = new_run_dir(out_dir, config.name)
-    RunFolder(run_dir).write_config(prepared.resolved)
-    try:
-        _run(run_dir, prepared, (), jobs, progress, scheduler=scheduler)
-    except KeyboardInterrupt:
-        raise RunInterrupted(run_dir) from None
+    with workers_for(jobs, scheduler) as executor:
+        prepared = prepare(config)
+        run_dir = new_run_dir(out_dir, config.name)
+        RunFolder(run_dir).write_config(prepared.resolved)
+        try:
+            _run(run_dir, prepared, (), executor, progress)
+        except KeyboardInterrupt:
+            raise RunInterrupted(run_dir) from None
     return run_dir
 
 
@@ -145,9 +151,10 @@ def resume_run(run_dir: Path, jobs: int | None = None, progress: RunProgress | N
     config = load_config(run.config_file)
     # A resume killed in turn leaves its unfinished new file beside the old log: salvage both.
     salvaged, studies = run.salvage()
-    prepared = prepare(config)
-    try:
-        _run(run.path, prepared, salvaged, jobs, progress, studies, resuming=True, scheduler=scheduler)
-    except KeyboardInterrupt:
-        raise RunInterrupted(run.path) from None
+    with workers_for(jobs, scheduler) as executor:
+        prepared = prepare(config)
+        try:
+            _run(run.path, prepared, salvaged, executor, progress, studies, resuming=True)
+        except KeyboardInterrupt:
+            raise RunInterrupted(run.path) from None
     return run.path
