@@ -53,6 +53,19 @@ def test_a_worker_builds_a_cached_object_once_and_reuses_it_across_units():
     assert [count for _, count in results] == [1, 2, 1, 3]
 
 
+def die(n: int, worker: Worker) -> int:
+    """A unit that kills its worker every time."""
+    os._exit(3)
+
+
+def test_a_unit_that_keeps_killing_its_worker_is_given_up_after_max_worker_losses():
+    from quatgrasp.workers import MAX_WORKER_LOSSES
+
+    with pytest.raises(RuntimeError, match=f"lost its worker {MAX_WORKER_LOSSES + 1} times"), \
+            LocalExecutor(2) as executor:
+        list(executor.map_unordered(die, [1]))
+
+
 def loaded(module: str, worker: Worker) -> tuple[int, bool]:
     """This worker's process id and whether `module` was imported before this unit ran."""
     import sys
