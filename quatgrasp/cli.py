@@ -18,11 +18,18 @@ import click  # noqa: E402 - after the BLAS setting, which must precede numpy
 import typer  # noqa: E402
 from typer.core import TyperGroup  # noqa: E402
 
+try:  # typer 0.2x parses with its own copy of click; earlier versions with click itself
+    from typer._click.exceptions import UsageError  # noqa: E402
+except ImportError:  # pragma: no cover - depends on the installed typer
+    from click.exceptions import UsageError  # noqa: E402
+
 from quatgrasp.errors import InputError  # noqa: E402
 
 
 class _Commands(TyperGroup):
-    """Turns bad input raised anywhere below a command into `error: ...` lines and exit status 2."""
+    """Turns bad input raised anywhere below a command into `error: ...` lines and exit status 2: a config
+    or file the command could not use, and a command line it could not parse (one line naming the option,
+    instead of the usage text in a box)."""
 
     def invoke(self, ctx: click.Context):  # noqa: D401 - click API
         try:
@@ -31,6 +38,11 @@ class _Commands(TyperGroup):
             for line in str(exc).splitlines() or ["bad input"]:
                 click.echo(f"error: {line}", err=True)
             ctx.exit(2)
+        except UsageError as exc:
+            where = (exc.ctx or ctx).command_path
+            message = "; ".join(line.strip() for line in exc.format_message().splitlines() if line.strip())
+            click.echo(f"error: {where}: {message} (see {where} --help)", err=True)
+            ctx.exit(exc.exit_code)
 
 
 app = typer.Typer(

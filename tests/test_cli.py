@@ -31,3 +31,12 @@ def test_command_parameters_are_declared_with_annotated():
                     if isinstance(default, ast.Call) and getattr(default.func, "attr", "") in ("Option", "Argument"):
                         offenders.append(f"{path.relative_to(ROOT)}:{default.lineno} {node.name}")
     assert not offenders, offenders
+
+
+def test_a_command_line_that_does_not_parse_is_one_error_line_naming_the_option():
+    for args, named in ((["run", "--bogus"], "--bogus"), (["show", "x", "--stage", "bogus"], "--stage"),
+                        (["bogus"], "bogus")):
+        result = CliRunner().invoke(app, args)
+        lines = result.stderr.strip().splitlines()
+        assert result.exit_code == 2 and len(lines) == 1, result.output
+        assert lines[0].startswith("error: ") and named in lines[0] and "--help" in lines[0]
