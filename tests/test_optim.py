@@ -25,6 +25,7 @@ CONFIGURATIONS = [
     ("bamsoo", {"split": "octree", "h_max": 2}),
     ("bamsoo", {"warp": "rank", "kappa_grid": (10.0, 40.0, 160.0, 640.0), "refit_every": 7}),
     ("bamsoo", {"local_every": 2, "local_length_deg": 5.0}),
+    ("bamsoo", {"explore_every": 3}),
     ("soo", {}),
     ("soo", {"domain": "s3", "split": "octree"}),
     ("random", {}),
@@ -122,7 +123,7 @@ BAD_OPTIONS = {
                ("jitter", 0.0), ("max_nodes_per_evaluation", 0), ("domain", "r4"), ("warp", "log"),
                ("kappa_grid", 40.0), ("kappa_grid", [10.0, -40.0]), ("kappa_grid", ["wide"]), ("refit_every", 0),
                ("refit_every", 2.5), ("local_every", -1), ("local_every", True), ("local_length_deg", 0.0),
-               ("local_length_deg", 120.0)],
+               ("local_length_deg", 120.0), ("explore_every", -2), ("explore_every", 1.5)],
     "soo": [("split", "halves"), ("h_max", 0), ("domain", "so2")],
     "random": [("domain", "r3")],
     "direct": [("locally_biased", "yes"), ("domain", "s2")],
@@ -430,6 +431,16 @@ def test_a_trust_region_grows_shrinks_and_restarts_away_from_spent_centres():
     assert regions.centre is centre and regions.best == 2.0  # the best value seen, far from the spent centre
     samples = regions.candidates()
     assert samples.shape == (local.CANDIDATES, 4) and np.all(rotation_angle(samples, centre) <= np.deg2rad(8.0) + 1e-12)
+
+
+def test_random_rotations_are_interleaved_with_the_tree_and_spread_over_so3():
+    result = maximize(Recorder(), "bamsoo", budget=120, seed=2, explore_every=3)
+    random_steps = np.array([e.quaternion for e in result.history if e.cell is None])
+    assert 27 <= len(random_steps) <= 30  # one after every three tree evaluations (the root comes first)
+    again = maximize(Recorder(), "bamsoo", budget=120, seed=2, explore_every=3)
+    np.testing.assert_array_equal([e.quaternion for e in result.history], [e.quaternion for e in again.history])
+    # uniform on S^3 (so on SO(3)): the mean of |w| is 4 / (3 pi) = 0.424; 28 draws are within 0.1 of it
+    assert abs(np.abs(random_steps[:, 0]).mean() - 4 / (3 * np.pi)) < 0.1
 
 
 def test_local_steps_are_interleaved_with_the_tree_and_batch_like_it():

@@ -16,7 +16,9 @@ on the normal scores of the values' ranks, so that the UCB test compares in thos
 an LCB mapped back to f for the tree), and a non-empty `kappa_grid` re-chooses the kernel's kappa by
 marginal likelihood whenever the GP holds another `refit_every` points (see `quatgrasp.optim.gp`), and
 `local_every` > 0 interleaves one local step of a trust region on SO(3) after every `local_every` tree
-evaluations (see `quatgrasp.optim.local`); a local value enters the GP and f+, never the tree.
+evaluations (see `quatgrasp.optim.local`), and `explore_every` > 0 one uniformly random rotation after
+every `explore_every` (a floor of exploration, as random interleaving in SMAC); a local or random value
+enters the GP and f+, never the tree.
 """
 
 from __future__ import annotations
@@ -27,11 +29,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from quatgrasp.geometry.cells import center_child_index
+from quatgrasp.geometry.s3 import random_quaternions
 from quatgrasp.optim.gp import KERNELS, WARPS, GaussianProcess
 from quatgrasp.optim.local import TrustRegions
 from quatgrasp.optim.registry import BadOption, SpaceOptions, is_number, is_positive_int, register
 from quatgrasp.optim.state import SearchState
 from quatgrasp.optim.tree import Expansion, Node, PartitionTree, check_tree_options, optimistic_search
+
+
+#: The random stream of `explore_every`'s rotations, beside the seed (so they differ from the partition's).
+EXPLORE_STREAM = 7
 
 
 def confidence_width(nodes: int, eta: float) -> float:
@@ -43,8 +50,8 @@ def confidence_width(nodes: int, eta: float) -> float:
 class BamsooOptions(SpaceOptions):
     """The partition (`split`, `h_max`), the GP (`kernel`, `kappa`, `jitter`, `warp`, and `kappa_grid` with
     `refit_every` for a length chosen by marginal likelihood), the confidence `eta`, the guard against
-    trees that grow without evaluating, and the trust regions (`local_every`, 0 for none, and their initial
-    `local_length_deg`)."""
+    trees that grow without evaluating, the trust regions (`local_every`, 0 for none, and their initial
+    `local_length_deg`) and the random rotations interleaved with the tree (`explore_every`, 0 for none)."""
 
     split: str = "longest"
     kernel: str = "quaternion"
@@ -58,6 +65,7 @@ class BamsooOptions(SpaceOptions):
     refit_every: int = 25
     local_every: int = 0
     local_length_deg: float = 8.0
+    explore_every: int = 0
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -84,6 +92,9 @@ class BamsooOptions(SpaceOptions):
         if not (self.local_every == 0 or is_positive_int(self.local_every)):
             raise BadOption("local_every", f"expected 0 (no trust regions) or a positive integer, "
                              f"got {self.local_every!r}")
+        if not (self.explore_every == 0 or is_positive_int(self.explore_every)):
+            raise BadOption("explore_every", f"expected 0 (no random rotations) or a positive integer, "
+                             f"got {self.explore_every!r}")
         if not (is_number(self.local_length_deg) and 0 < self.local_length_deg <= 90):
             raise BadOption("local_length_deg", f"must be a number in (0, 90], got {self.local_length_deg!r}")
 
@@ -97,6 +108,7 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
     center = center_child_index(options.split)
     counts = {"nodes": 1, "since_evaluation": 0, "tree": 0}  # the root is node 1; tree: evaluations asked
     regions = TrustRegions(options.local_length_deg, seed) if options.local_every else None
+    explorer = np.random.default_rng([seed, EXPLORE_STREAM]) if options.explore_every else None
 
     def learn(point: np.ndarray, value: float) -> None:
         gp.add(point, value)
@@ -121,6 +133,16 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
             regions.told(value, improved)
 
         state.request(world, None).then(arrived)
+        if state.full:
+            yield
+
+    def explore_step() -> Expansion:
+        """Propose one uniformly random rotation (nothing if it already has a value)."""
+        point = random_quaternions(1, explorer)[0]
+        world = state.world(point)
+        if state.lookup_many(world[None, :])[0] is not None:
+            return
+        state.request(world, None).then(lambda value: learn(point, value))
         if state.full:
             yield
 
@@ -165,7 +187,10 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
                 local = regions is not None and regions.centre is not None and counts["tree"] % options.local_every == 0
                 if local:
                     yield from local_step()
-                if ticket.resolved or local:  # the GP has changed: predict again
+                explore = explorer is not None and counts["tree"] % options.explore_every == 0
+                if explore:
+                    yield from explore_step()
+                if ticket.resolved or local or explore:  # the GP has changed: predict again
                     mean, std = {}, {}
                 # a later sibling may be this rotation's antipode (the s3 domain's first split), known or pending
                 known[index + 1:] = state.lookup_many(world[index + 1:])
