@@ -37,8 +37,8 @@ UNITS_PER_WORKER = 2
 #: to build a simulator, so the imports overlap the parent's own set-up instead of delaying the first unit.
 WORKER_MODULES = ("quatgrasp.experiment.execute", "quatgrasp.objects", "quatgrasp.sim")
 
-__all__ = ["SIMULATOR_SECTIONS", "UNITS_PER_WORKER", "WORKER_MODULES", "WorkUnit", "execute", "localize_paths", "perform",
-           "simulator_for", "simulator_key"]
+__all__ = ["SIMULATOR_SECTIONS", "UNITS_PER_WORKER", "WORKER_MODULES", "WorkUnit", "execute", "localize_paths",
+           "perform", "simulator_for", "simulator_key"]
 
 
 @dataclass(frozen=True)

@@ -327,8 +327,8 @@ def robustness_stage(config: dict[str, Any], rim_index: int, rim_point: np.ndarr
             recommended = order[0]
     chosen = candidates[recommended]
     study = join_parts((yield study_requests(rim_point, chosen["quaternion"], settings["trials"], seed, noise)))
+    # with one candidate there is nothing to rank: its figures are those of its study
     rankings = [result.summary() for result in results] if results else [study.summary()]
-    # (with one candidate there is nothing to rank: its figures are those of its study)
     return {"rim_index": rim_index, "rim_point": [float(value) for value in rim_point],
             "best_iteration": chosen["iteration"], "quaternion": chosen["quaternion"], **study.to_dict(),
             "candidates": [candidate_entry(c, r, i in finalists) for i, (c, r) in enumerate(zip(candidates, rankings))],
