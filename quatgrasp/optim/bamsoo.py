@@ -117,34 +117,34 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
         if regions is not None:
             regions.observe(point, value)
 
+    def off_tree(point: np.ndarray, arrived) -> Expansion:
+        """Request chart rotation `point` outside the tree (nothing if it already has a value); `arrived`
+        gets its value."""
+        world = state.world(point)
+        if state.lookup_many(world[None, :])[0] is not None:
+            return
+        state.request(world, None).then(arrived)
+        if state.full:
+            yield
+
     def local_step() -> Expansion:
-        """Propose the best-UCB rotation of the current trust region (nothing if it is already known)."""
+        """Propose the best-UCB rotation of the current trust region."""
         candidates = regions.candidates()
         candidate_mean, candidate_std = gp.predict(candidates)
         width = confidence_width(counts["nodes"], options.eta)
         point = candidates[int(np.argmax(candidate_mean + width * candidate_std))]
-        world = state.world(point)
-        if state.lookup_many(world[None, :])[0] is not None:
-            return
 
         def arrived(value: float) -> None:
             improved = value > regions.best
             learn(point, value)
             regions.told(value, improved)
 
-        state.request(world, None).then(arrived)
-        if state.full:
-            yield
+        yield from off_tree(point, arrived)
 
     def explore_step() -> Expansion:
-        """Propose one uniformly random rotation (nothing if it already has a value)."""
+        """Propose one uniformly random rotation."""
         point = random_quaternions(1, explorer)[0]
-        world = state.world(point)
-        if state.lookup_many(world[None, :])[0] is not None:
-            return
-        state.request(world, None).then(lambda value: learn(point, value))
-        if state.full:
-            yield
+        yield from off_tree(point, lambda value: learn(point, value))
 
     def expand(tree: PartitionTree, parent: Node) -> Expansion:
         cells = parent.cell.split(options.split)
