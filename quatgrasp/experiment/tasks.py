@@ -326,7 +326,7 @@ def robustness_stage(config: dict[str, Any], rim_index: int, rim_point: np.ndarr
         else:
             recommended = order[0]
     chosen = candidates[recommended]
-    study = join_parts((yield study_requests(rim_point, chosen["quaternion"], settings["trials"], seed, noise)))
+    (study,) = yield from _perturbed(rim_point, [chosen["quaternion"]], settings["trials"], seed, noise)
     # with one candidate there is nothing to rank: its figures are those of its study
     rankings = [result.summary() for result in results] if results else [study.summary()]
     return {"rim_index": rim_index, "rim_point": [float(value) for value in rim_point],
