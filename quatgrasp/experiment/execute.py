@@ -25,7 +25,7 @@ from quatgrasp.experiment.config import PATH_KEYS, config_digest
 from quatgrasp.experiment.run_state import RunSession
 from quatgrasp.experiment.tasks import Request, RimSearch, answer, build_simulator, rim_search
 from quatgrasp.resources import models_dir
-from quatgrasp.workers import Executor, Worker, cached
+from quatgrasp.workers import Executor, Worker, cached, make_executor
 
 #: The config sections a simulator depends on: configs sharing them share one simulator per worker.
 SIMULATOR_SECTIONS = ("object", "gripper", "sim")
@@ -38,7 +38,7 @@ UNITS_PER_WORKER = 2
 WORKER_MODULES = ("quatgrasp.experiment.execute", "quatgrasp.objects", "quatgrasp.sim")
 
 __all__ = ["SIMULATOR_SECTIONS", "UNITS_PER_WORKER", "WORKER_MODULES", "WorkUnit", "execute", "localize_paths",
-           "perform", "simulator_for", "simulator_key"]
+           "perform", "simulator_for", "simulator_key", "workers_for"]
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,13 @@ class WorkUnit:
     config: dict[str, Any]
     simulator_key: str
     bundled_models: str
+
+
+def workers_for(jobs: int | None, scheduler: str | None) -> Executor:
+    """Where a run's or a sweep's grasps are simulated: this process for `jobs` 1, else local worker
+    processes (default one per core) importing `WORKER_MODULES` as they start, or the Dask cluster at
+    `scheduler`. Make it before preparing the runs, so the workers start while this process loads them."""
+    return make_executor(jobs, scheduler, preload=WORKER_MODULES)
 
 
 def simulator_key(config: dict[str, Any]) -> str:

@@ -23,11 +23,11 @@ import numpy as np
 
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import Config, load_config
-from quatgrasp.experiment.execute import WORKER_MODULES, execute, simulator_for
+from quatgrasp.experiment.execute import execute, simulator_for, workers_for
 from quatgrasp.experiment.folders import CONFIG_FILE, LOG_FILE, RunFolder
 from quatgrasp.experiment.run_state import RunSession, check_results_version, simulated_count
 from quatgrasp.experiment.tasks import build_object, rim_points_of
-from quatgrasp.workers import Executor, make_executor
+from quatgrasp.workers import Executor
 
 
 __all__ = ["CONFIG_FILE", "LOG_FILE", "Prepared", "RunInterrupted", "RunProgress", "new_run_dir",
@@ -89,13 +89,6 @@ def new_run_dir(out_dir: Path, name: str) -> Path:
             return run_dir
         except FileExistsError:
             continue
-
-
-def workers_for(jobs: int | None, scheduler: str | None) -> Executor:
-    """Where a run's grasps are simulated: this process for `jobs` 1, else local worker processes (default
-    one per core), or the Dask cluster at `scheduler`. Made before the run is prepared, so the workers
-    start while this process loads the object."""
-    return make_executor(jobs, scheduler, preload=WORKER_MODULES)
 
 
 def _run(run_dir: Path, prepared: Prepared, salvaged: Sequence[dict[str, Any]], executor: Executor,

@@ -14,13 +14,12 @@ from typing import Annotated, Optional
 import typer
 
 from quatgrasp.resources import configs_dir
-from quatgrasp.experiment.execute import WORKER_MODULES
+from quatgrasp.experiment.execute import workers_for
 from quatgrasp.experiment.folders import JUNIT_FILE, SweepFolder
 from quatgrasp.sweep.engine import adopt_renamed_runs, entries_of, run_state, run_sweep, write_sweep_file
 from quatgrasp.sweep.results import (check_thresholds, collect_rows, verdict, write_junit,
                                      write_summary_files)
 from quatgrasp.sweep.spec import load_sweep
-from quatgrasp.workers import make_executor
 
 
 def bundled_sweep(sweep_file: Path) -> Path:
@@ -66,7 +65,7 @@ def sweep_command(
         for plan in spec.runs:
             print(f"{plan.name}\t{run_state(sweep_dir / plan.name, plan)}")
         return
-    with make_executor(jobs, scheduler, preload=WORKER_MODULES) as executor, SweepFolder(sweep_dir).lock():
+    with workers_for(jobs, scheduler) as executor, SweepFolder(sweep_dir).lock():
         adopt_renamed_runs(spec, sweep_dir, echo=_echo)
         write_sweep_file(spec, sweep_dir, overrides)
         try:
