@@ -67,3 +67,16 @@ def test_no_package_imports_one_above_it():
             if target != own and LAYER_OF[target] >= LAYER_OF[own]:
                 upward.append(f"{path.relative_to(ROOT.parent)}:{line} ({own}) imports {module} ({target})")
     assert not upward, "\n".join(upward)
+
+
+def test_the_command_line_loads_without_the_simulator_or_the_optimisers():
+    """`quatgrasp run` starts its workers before it imports what they import too, so that their imports
+    overlap its own: the command-line modules and the worker pool must not pull those in when they load."""
+    import subprocess
+    import sys
+
+    heavy = ("mujoco", "trimesh", "scipy", "quatgrasp.optim", "quatgrasp.sim", "quatgrasp.objects")
+    probe = ("import sys, quatgrasp.cli, quatgrasp.experiment.pool; "
+             f"print([name for name in {heavy!r} if name in sys.modules])")
+    loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    assert loaded.strip() == "[]"

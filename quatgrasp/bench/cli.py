@@ -13,11 +13,7 @@ from typing import Annotated, Any, Optional
 
 import typer
 
-from quatgrasp.bench.functions import FUNCTIONS, SMOOTH_FUNCTIONS
-from quatgrasp.bench.runner import QUICK_VARIANTS, VARIANTS, overhead_scaling, run_benchmark, select, summarise
 from quatgrasp.errors import InputError
-
-QUICK_FUNCTIONS = list(SMOOTH_FUNCTIONS)
 
 
 def _names(text: Optional[str]) -> list[str] | None:
@@ -38,6 +34,9 @@ def print_table(rows: list[dict[str, Any]], budgets: list[int]) -> None:
     """Median regret per budget, basin rate and overhead at the largest budget, one row per variant."""
     from rich.console import Console
     from rich.table import Table
+
+    from quatgrasp.bench.functions import FUNCTIONS
+    from quatgrasp.bench.runner import VARIANTS
 
     largest = max(budgets)
     table = Table(title="median simple regret f* - f+ (basin: share of runs above every other local maximum)")
@@ -60,7 +59,7 @@ def bench_command(
     quick: Annotated[bool, typer.Option(
         "--quick", help="A short run: smooth functions, 4 methods, 3 seeds, budgets 50,100.")] = False,
     functions: Annotated[Optional[str], typer.Option(
-        "--functions", help=f"Comma-separated subset of: {', '.join(FUNCTIONS)}.")] = None,
+        "--functions", help="Comma-separated subset of the test functions (see --list).")] = None,
     methods: Annotated[Optional[str], typer.Option(
         "--methods", help="Comma-separated subset of the variants (see --list).")] = None,
     seeds: Annotated[int, typer.Option(
@@ -99,14 +98,24 @@ def bench_command(
     if overhead is not None:
         overhead_bench(overhead, out, repeats)
         return
+    optimizer_bench(out, quick, _names(functions), _names(methods), seeds, budgets, scaling, jobs, list_variants)
+
+
+def optimizer_bench(out: Path, quick: bool, functions: list[str] | None, methods: list[str] | None, seeds: int,
+                    budgets: str, scaling: str, jobs: int, list_variants: bool) -> None:
+    """`quatgrasp bench` itself: every optimiser variant on the test functions, printed and saved (its modules
+    load here, so that the other commands start without them)."""
+    from quatgrasp.bench.functions import FUNCTIONS, SMOOTH_FUNCTIONS
+    from quatgrasp.bench.runner import QUICK_VARIANTS, VARIANTS, overhead_scaling, run_benchmark, select, summarise
+
     if list_variants:
         for name, text in FUNCTIONS.items():
             typer.echo(f"function {name}: {text}")
         for label, (method, options) in VARIANTS.items():
             typer.echo(f"variant {label}: {method} {options}")
         return
-    chosen_functions = select(_names(functions) or (QUICK_FUNCTIONS if quick else None), FUNCTIONS, "--functions")
-    chosen_variants = select(_names(methods) or (list(QUICK_VARIANTS) if quick else None), VARIANTS, "--methods")
+    chosen_functions = select(functions or (list(SMOOTH_FUNCTIONS) if quick else None), FUNCTIONS, "--functions")
+    chosen_variants = select(methods or (list(QUICK_VARIANTS) if quick else None), VARIANTS, "--methods")
     seed_count = min(seeds, 3) if quick else seeds
     chosen_budgets = _integers("50,100" if quick and budgets == "50,100,300" else budgets, "--budgets")
     scaling_budgets = [] if quick else (_integers(scaling, "--scaling") if scaling.strip() else [])

@@ -9,12 +9,14 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import TYPE_CHECKING, Annotated, Any, Optional
 
 import typer
 
 from quatgrasp.errors import InputError
-from quatgrasp.experiment.config import Config, load_config
+
+if TYPE_CHECKING:  # the config schema loads inside the commands, after `run` has started its workers
+    from quatgrasp.experiment.config import Config
 
 # Plain progress prints a line per rim point each time this fraction of its budget is done.
 PLAIN_STEP_FRACTION = 0.1
@@ -120,22 +122,29 @@ def run_command(
     Exit 0 when done, 2 on bad input, 130 on Ctrl-C (the log is closed; continue with --resume RUN_DIR).
     """
     set_ = list(set_ or [])
-    from quatgrasp.experiment.runner import RunInterrupted, resume_run, run_experiment
-
     if (config is None) == (resume is None):
         raise InputError("run: give a CONFIG file or --resume RUN_DIR (exactly one)")
     if resume is not None and set_:
         raise InputError("--set: cannot change the config of a run being resumed")
+    from quatgrasp.experiment.pool import workers_for
+
     try:
-        if resume is not None:
-            run_dir = resume_run(resume, jobs, make_progress(), scheduler)
-        else:
-            run_dir = run_experiment(load_config(config, set_), out, jobs, make_progress(), scheduler)
-    except RunInterrupted as interrupted:
-        typer.echo(f"interrupted: the log is closed; continue with: quatgrasp run --resume {interrupted.run_dir}",
-                   err=True)
-        typer.echo(str(interrupted.run_dir))
-        raise typer.Exit(130) from None
+        # The workers start first: their imports overlap this process's, which come next.
+        with workers_for(jobs, scheduler) as executor:
+            from quatgrasp.experiment.config import load_config
+            from quatgrasp.experiment.runner import RunInterrupted, resume_run, run_experiment
+
+            try:
+                if resume is not None:
+                    run_dir = resume_run(resume, progress=make_progress(), executor=executor)
+                else:
+                    run_dir = run_experiment(load_config(config, set_), out, progress=make_progress(),
+                                             executor=executor)
+            except RunInterrupted as interrupted:
+                typer.echo("interrupted: the log is closed; continue with: quatgrasp run --resume "
+                           f"{interrupted.run_dir}", err=True)
+                typer.echo(str(interrupted.run_dir))
+                raise typer.Exit(130) from None
     except KeyboardInterrupt:
         typer.echo("interrupted before the run started: nothing was written", err=True)
         raise typer.Exit(130) from None
@@ -185,6 +194,7 @@ def validate_command(
 
     Prints the rim points and writes a preview image of the object with them.
     """
+    from quatgrasp.experiment.config import load_config
     from quatgrasp.experiment.runner import prepare
 
     loaded = load_config(config, list(set_ or []))

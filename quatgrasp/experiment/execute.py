@@ -25,7 +25,7 @@ from quatgrasp.experiment.config import PATH_KEYS, config_digest
 from quatgrasp.experiment.run_state import RunSession
 from quatgrasp.experiment.tasks import Request, RimSearch, answer, build_simulator, rim_search
 from quatgrasp.resources import models_dir
-from quatgrasp.workers import Executor, Worker, cached, make_executor
+from quatgrasp.workers import Executor, Worker, cached
 
 #: The config sections a simulator depends on: configs sharing them share one simulator per worker.
 SIMULATOR_SECTIONS = ("object", "gripper", "sim")
@@ -33,12 +33,8 @@ SIMULATOR_SECTIONS = ("object", "gripper", "sim")
 #: Units kept out per worker before the next session starts: enough that a worker never waits for the
 #: parent to tell a batch and ask the next.
 UNITS_PER_WORKER = 2
-#: What a worker process imports as it starts (`make_executor(preload=...)`): everything `perform` needs
-#: to build a simulator, so the imports overlap the parent's own set-up instead of delaying the first unit.
-WORKER_MODULES = ("quatgrasp.experiment.execute", "quatgrasp.objects", "quatgrasp.sim")
-
-__all__ = ["SIMULATOR_SECTIONS", "UNITS_PER_WORKER", "WORKER_MODULES", "WorkUnit", "execute", "localize_paths",
-           "perform", "simulator_for", "simulator_key", "workers_for"]
+__all__ = ["SIMULATOR_SECTIONS", "UNITS_PER_WORKER", "WorkUnit", "execute", "localize_paths", "perform",
+           "simulator_for", "simulator_key"]
 
 
 @dataclass(frozen=True)
@@ -49,13 +45,6 @@ class WorkUnit:
     config: dict[str, Any]
     simulator_key: str
     bundled_models: str
-
-
-def workers_for(jobs: int | None, scheduler: str | None) -> Executor:
-    """Where a run's or a sweep's grasps are simulated: this process for `jobs` 1, else local worker
-    processes (default one per core) importing `WORKER_MODULES` as they start, or the Dask cluster at
-    `scheduler`. Make it before preparing the runs, so the workers start while this process loads them."""
-    return make_executor(jobs, scheduler, preload=WORKER_MODULES)
 
 
 def simulator_key(config: dict[str, Any]) -> str:

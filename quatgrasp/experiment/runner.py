@@ -12,6 +12,7 @@ spread over the workers; the parent logs it on /quatgrasp/robustness, and a resu
 
 from __future__ import annotations
 
+import contextlib
 import secrets
 import time
 from collections.abc import Sequence
@@ -23,7 +24,8 @@ import numpy as np
 
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import Config, load_config
-from quatgrasp.experiment.execute import execute, simulator_for, workers_for
+from quatgrasp.experiment.execute import execute, simulator_for
+from quatgrasp.experiment.pool import workers_for
 from quatgrasp.experiment.folders import CONFIG_FILE, LOG_FILE, RunFolder
 from quatgrasp.experiment.run_state import RunSession, check_results_version, simulated_count
 from quatgrasp.experiment.tasks import build_object, rim_points_of
@@ -116,10 +118,20 @@ def _run(run_dir: Path, prepared: Prepared, salvaged: Sequence[dict[str, Any]], 
         session.finish(time.perf_counter() - started)
 
 
+def _workers(executor: Executor | None, jobs: int | None, scheduler: str | None):
+    """`executor` as it is (its owner closes it), or new workers for `jobs` / `scheduler`, closed after the run."""
+    return contextlib.nullcontext(executor) if executor is not None else workers_for(jobs, scheduler)
+
+
 def run_experiment(config: Config, out_dir: Path, jobs: int | None = None,
-                   progress: RunProgress | None = None, scheduler: str | None = None) -> Path:
-    """Run `config` in a new folder inside `out_dir` and return that folder (also after Ctrl-C, via raise)."""
-    with workers_for(jobs, scheduler) as executor:
+                   progress: RunProgress | None = None, scheduler: str | None = None,
+                   executor: Executor | None = None) -> Path:
+    """Run `config` in a new folder inside `out_dir` and return that folder (also after Ctrl-C, via raise).
+
+    The grasps are simulated on `executor` when given (workers the caller started early, see
+    `quatgrasp.experiment.pool`), else on new workers for `jobs` or `scheduler`.
+    """
+    with _workers(executor, jobs, scheduler) as executor:
         prepared = prepare(config)
         run_dir = new_run_dir(out_dir, config.name)
         RunFolder(run_dir).write_config(prepared.resolved)
@@ -131,11 +143,11 @@ def run_experiment(config: Config, out_dir: Path, jobs: int | None = None,
 
 
 def resume_run(run_dir: Path, jobs: int | None = None, progress: RunProgress | None = None,
-               scheduler: str | None = None) -> Path:
+               scheduler: str | None = None, executor: Executor | None = None) -> Path:
     """Finish an interrupted run in place: replay the salvaged log, continue, rename the new log into place.
 
     A run made with another results version is refused before anything is written: its evaluations
-    would differ from new ones for the same config and seed.
+    would differ from new ones for the same config and seed. `executor` as in `run_experiment`.
     """
     run = RunFolder(run_dir)
     if not run.config_file.is_file():
@@ -144,7 +156,7 @@ def resume_run(run_dir: Path, jobs: int | None = None, progress: RunProgress | N
     config = load_config(run.config_file)
     # A resume killed in turn leaves its unfinished new file beside the old log: salvage both.
     salvaged, studies = run.salvage()
-    with workers_for(jobs, scheduler) as executor:
+    with _workers(executor, jobs, scheduler) as executor:
         prepared = prepare(config)
         try:
             _run(run.path, prepared, salvaged, executor, progress, studies, resuming=True)

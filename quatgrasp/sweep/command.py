@@ -14,7 +14,7 @@ from typing import Annotated, Optional
 import typer
 
 from quatgrasp.resources import configs_dir
-from quatgrasp.experiment.execute import workers_for
+from quatgrasp.experiment.pool import workers_for
 from quatgrasp.experiment.folders import JUNIT_FILE, SweepFolder
 from quatgrasp.sweep.engine import adopt_renamed_runs, entries_of, run_state, run_sweep, write_sweep_file
 from quatgrasp.sweep.results import (check_thresholds, collect_rows, verdict, write_junit,
