@@ -5,6 +5,8 @@ import dataclasses
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import canonicalize, quat_multiply, random_quaternions, rotation_angle
@@ -12,7 +14,7 @@ from quatgrasp.geometry.so3 import rotation_vector_quaternions
 from quatgrasp.optim import (METHODS, SCREENED_PER_BUDGET, OptionError, create_optimizer, default_options,
                              maximize)
 from quatgrasp.optim.bamsoo import confidence_width
-from quatgrasp.optim.gp import GaussianProcess
+from quatgrasp.optim.gp import GaussianProcess, average_ranks
 from quatgrasp.optim import seed_rotation
 
 CENTRES = random_quaternions(3, 42)
@@ -342,6 +344,15 @@ def test_rank_warp_gives_tied_values_one_score():
     for q, value in zip(random_quaternions(4, 5), [1.0, 2.0, 2.0, 3.0]):
         gp.add(q, value)
     assert gp.model_value(2.0) == pytest.approx(0.0)  # mean rank 2.5 of 4: the median's normal score
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.integers(-3, 3), min_size=1, max_size=40))
+def test_average_ranks_are_scipys_ranks_with_ties_averaged(sample):
+    from scipy.stats import rankdata
+    values = np.asarray(sample, dtype=float)
+    _, inverse, counts = np.unique(values, return_inverse=True, return_counts=True)
+    np.testing.assert_array_equal(average_ranks(counts)[inverse], rankdata(values))
 
 
 def _bumps(kappa: float, count: int, seed: int):

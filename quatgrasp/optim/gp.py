@@ -32,7 +32,6 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg.lapack import dtrtrs
 from scipy.special import ndtri
-from scipy.stats import rankdata
 
 from quatgrasp.errors import InputError
 from quatgrasp.geometry.s3 import canonicalize, to_hyperspherical
@@ -58,6 +57,13 @@ def _solve_lower(L: np.ndarray, b: np.ndarray) -> np.ndarray:
         raise np.linalg.LinAlgError(f"triangular solve failed (LAPACK info {info})")
     return solution
 
+
+
+def average_ranks(counts: np.ndarray) -> np.ndarray:
+    """The rank (1 to n) of each distinct value of a sorted sample whose values occur `counts` times, ties
+    sharing their mean rank, as `scipy.stats.rankdata` gives them (without its 0.5 s import)."""
+    upper = np.cumsum(counts)
+    return upper - (counts - 1) / 2.0
 
 class _Factor:
     """The Cholesky factor of K + jitter I for one kappa, with L^-1 y and L^-1 1 (buffers sized `capacity`)."""
@@ -176,10 +182,9 @@ class GaussianProcess:
         values = self._values[: self.size]
         if self.warp == "none":
             return values
-        scores = ndtri((rankdata(values) - 0.5) / self.size)
-        self._sorted_values, first = np.unique(values, return_index=True)
-        self._sorted_scores = scores[first]
-        return scores
+        self._sorted_values, inverse, counts = np.unique(values, return_inverse=True, return_counts=True)
+        self._sorted_scores = ndtri((average_ranks(counts) - 0.5) / self.size)
+        return self._sorted_scores[inverse]
 
     def _standardise(self, targets: np.ndarray) -> None:
         self._mean = float(targets.mean())
