@@ -15,7 +15,7 @@ from quatgrasp.objects import GraspObject, bundled_names, bundled_object, load_o
 from quatgrasp.objects import decompose
 from quatgrasp.objects.decompose import decomposition_key, points_inside_parts, precomputed_path
 from quatgrasp.objects.mesh import up_axis_rotation
-from quatgrasp.objects.procedural import BUNDLED, Goblet, Mug, Pan, revolve_profile
+from quatgrasp.objects.procedural import BUNDLED, DEVELOPMENT, Goblet, Mug, Pan, revolve_profile
 from quatgrasp.resources import models_dir
 
 
@@ -306,3 +306,15 @@ def test_bundled_files_match_the_generator(tmp_path):
         fresh = tmp_path / f"{name}.stl"
         spec.mesh().export(fresh)
         assert fresh.read_bytes() == bundled_object(name).read_bytes(), name
+
+
+def test_development_objects_match_the_generator_and_are_not_bundled(tmp_path):
+    """models/objects/dev/ holds what the code writes for the development objects, with their parts, and
+    `bundled_names` keeps them out of the user's list."""
+    dev = models_dir() / "objects" / "dev"
+    for name, spec in DEVELOPMENT.items():
+        fresh = tmp_path / f"{name}.stl"
+        spec.mesh().export(fresh)
+        assert fresh.read_bytes() == (dev / f"{name}.stl").read_bytes(), name
+        assert len(load_object(dev / f"{name}.stl").parts) > 1, name  # the shipped decomposition is used
+        assert name not in bundled_names() and name not in BUNDLED

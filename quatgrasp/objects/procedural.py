@@ -217,9 +217,19 @@ BUNDLED: dict[str, Goblet | Pan | Mug | Bowl] = {
     "bowl": Bowl(),
 }
 
+#: Objects for tuning the search only, written to models/objects/dev/ (not bundled: `bundled_names` does
+#: not list them). A slimmer, taller mug and a pan between pan_medium and pan_large: like the mug and the
+#: large pans of the held-out split, whose rim-grasp windows are narrow, without being those objects.
+DEVELOPMENT: dict[str, Pan | Mug] = {
+    "mug_slim": Mug(radius=0.036, height=0.105, wall=0.0035, handle_radius=0.027, handle_thickness=0.0055),
+    "pan_deep": Pan(top_radius=0.125, depth=0.06, handle_length=0.18, handle_width=0.028),
+}
 
-def generate_bundled(out_dir: Path | None = None, decompose: bool = True) -> dict[str, dict[str, float]]:
-    """Write every bundled object's STL (and, if `decompose`, its `<name>.parts.npz`) into `out_dir`.
+
+def generate_bundled(out_dir: Path | None = None, decompose: bool = True,
+                     specs: dict[str, Goblet | Pan | Mug | Bowl] | None = None) -> dict[str, dict[str, float]]:
+    """Write the STL of every object of `specs` (default `BUNDLED`; and, if `decompose`, its
+    `<name>.parts.npz`) into `out_dir` (default models/objects/).
 
     Deterministic: the same code writes the same STL bytes. Returns per object its face count, file sizes
     (bytes), part count and decomposition time (s): the figures quoted in docs/internals.md.
@@ -227,7 +237,7 @@ def generate_bundled(out_dir: Path | None = None, decompose: bool = True) -> dic
     out_dir = Path(out_dir) if out_dir is not None else models_dir() / "objects"
     out_dir.mkdir(parents=True, exist_ok=True)
     record: dict[str, dict[str, float]] = {}
-    for name, spec in BUNDLED.items():
+    for name, spec in (BUNDLED if specs is None else specs).items():
         stl = out_dir / f"{name}.stl"
         spec.mesh().export(stl)
         loaded = load_object(stl, decompose=False).mesh  # exactly the mesh the loader will hash
@@ -245,4 +255,9 @@ def generate_bundled(out_dir: Path | None = None, decompose: bool = True) -> dic
 
 
 if __name__ == "__main__":
-    generate_bundled(Path(sys.argv[1]) if len(sys.argv) > 1 else None)
+    # python -m quatgrasp.objects.procedural [OUT_DIR]     the bundled objects
+    # python -m quatgrasp.objects.procedural --development  the development objects, into models/objects/dev/
+    if sys.argv[1:] == ["--development"]:
+        generate_bundled(models_dir() / "objects" / "dev", specs=DEVELOPMENT)
+    else:
+        generate_bundled(Path(sys.argv[1]) if len(sys.argv) > 1 else None)
