@@ -2,7 +2,7 @@
 # where the test split's shortfall (BaMSOO's rim grasps on the mug and the pans) can be looked for
 # without looking at the test split. Robustness off: only the search is compared.
 #   nice -n 5 quatgrasp sweep configs/sweeps/dev_narrow.yaml --out runs --jobs 2   # -> runs/dev_narrow/
-# 2 objects x 2 rim-point seeds x 3 methods x 3 seeds = 36 runs of 5 rim points at 300 simulated grasps.
+# 2 objects x 2 rim-point seeds x 5 variants x 3 seeds = 60 runs of 5 rim points at 300 simulated grasps.
 # The results are in docs/search.md ("Development objects with narrow windows").
 name: dev_narrow
 base:
@@ -11,6 +11,8 @@ base:
 matrix:
   optimizer:
     - {label: bamsoo, method: bamsoo}
+    - {label: bamsoo-x3, method: bamsoo, options.explore_every: 3}
+    - {label: bamsoo-x6, method: bamsoo, options.explore_every: 6}
     - {label: soo, method: soo}
     - {label: random, method: random}
   optimizer.seed: [0, 1, 2]
