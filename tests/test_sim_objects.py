@@ -56,3 +56,45 @@ def test_random_search_grasps_four_of_five_rim_points(name):
     points = sample_rim_points(obj, 5, seed=0, kinds=("lip", "edges"))
     found = [first_success(sim, p, budget=300, seed=i) is not None for i, p in enumerate(points)]
     assert sum(found) >= 4, f"{name}: successes at {found}"
+
+
+# The search criterion of the study (docs/study.md), with the project's default search: per test-split
+# object, at least 4 of its 5 rim points (all, when fewer have one) where the best-known search found a rim
+# grasp with epsilon > 0 get one in the median of seeds 3-5. The same searches as the study's `bamsoo` runs
+# (robustness off: it does not change the search). Measured limit, as the study reports it: the mug 3 and
+# pan_large 1 of 5. Strict: an object that starts passing is news.
+SEARCH_LIMIT = pytest.mark.xfail(
+    strict=True,
+    reason="measured limit (docs/study.md): BaMSOO's rim grasps with eps > 0 in the median seed at 3 (mug) and "
+           "1 (pan_large) of 5 rim points",
+)
+STUDY_OBJECTS = ("bowl", "goblet_balloon", "goblet_coupe", "mug", "pan_large", "pan_small")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [pytest.param(n, marks=SEARCH_LIMIT) if n in ("mug", "pan_large") else n
+                                  for n in STUDY_OBJECTS])
+def test_the_default_search_grasps_four_of_five_rim_points(name, tmp_path):
+    """`quatgrasp sweep` of the object's config at the study's rim points and seeds, judged by the study's
+    own per-object criterion against the frozen yardsticks of docs/study/best_known.json."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from quatgrasp.resources import configs_dir
+    from quatgrasp.study.best_known import read_best_known
+    from quatgrasp.study.criteria import object_rows, score_search
+    from quatgrasp.study.tables import known_entry, load_searches
+
+    best_known = read_best_known(Path(__file__).resolve().parents[1] / "docs" / "study" / "best_known.json")
+    sweep = tmp_path / "criterion.yaml"
+    sweep.write_text(f"name: criterion\nbase: [{configs_dir() / (name + '.yaml')}]\n"
+                     "matrix:\n  optimizer:\n    - {label: bamsoo, method: bamsoo}\n  optimizer.seed: [3, 4, 5]\n"
+                     "set:\n  optimizer.budget: 300\n  rim_points.count: 5\n  rim_points.seed: 1\n"
+                     "  gripper.preset: par\n  robustness.trials: 0\n")
+    subprocess.run([sys.executable, "-m", "quatgrasp", "sweep", str(sweep), "--out", str(tmp_path), "--jobs", "2"],
+                   check=True, capture_output=True)
+    searches = load_searches(tmp_path / "criterion")
+    assert len(searches) == 15
+    [row] = object_rows([score_search(search, known_entry(search, best_known)) for search in searches])
+    assert row["methods"]["bamsoo"] >= row["needed"], row
