@@ -6,11 +6,13 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from quatgrasp.analysis.candidates import objective_band, recommend, select_candidates
+from quatgrasp.analysis.candidates import (CLEARANCE_CAP_DEG, clearance_deg, objective_band, recommend,
+                                          select_candidates)
 from quatgrasp.cli import app
 from quatgrasp.experiment.log import read_evaluations, read_robustness
 from quatgrasp.geometry.s3 import quat_multiply, random_quaternions, rotation_angle
@@ -55,6 +57,45 @@ def test_chosen_candidates_are_separated_and_share_the_best_band(seed, count, se
             assert rotation_angle(np.array(a["quaternion"]), np.array(b["quaternion"])) >= np.deg2rad(separation)
 
 
+def _turned(q: np.ndarray, axis: int, degrees: float) -> np.ndarray:
+    vector = np.zeros(3)
+    vector[axis] = np.deg2rad(degrees)
+    return quat_multiply(rotation_vector_quaternions(vector), q)
+
+
+def test_clearance_order_puts_the_grasp_farthest_from_the_band_edge_first():
+    base = np.array([1.0, 0.0, 0.0, 0.0])
+    edge = grasp(1, base, 3.7)  # the best epsilon, 2 degrees from a miss
+    inside = grasp(2, _turned(base, 1, 40.0), 3.55)  # nothing outside the band within 10 degrees
+    middle = grasp(3, _turned(base, 0, 80.0), 3.6)  # a miss 6 degrees away
+    records = [edge, inside, middle, grasp(4, _turned(base, 2, 2.0), -1.2, status="object_missed"),
+               grasp(5, _turned(middle["quaternion"], 2, 6.0), -1.3, status="object_missed")]
+    assert [c["iteration"] for c in select_candidates(records, 3, 15.0)] == [1, 3, 2]
+    assert [c["iteration"] for c in select_candidates(records, 3, 15.0, "clearance")] == [2, 3, 1]
+    np.testing.assert_allclose(clearance_deg(records, [edge, inside, middle]), [2.0, CLEARANCE_CAP_DEG, 6.0], atol=1e-9)
+    # a screened orientation (its open hand collides) is outside the band too
+    screened = grasp(6, _turned(inside["quaternion"], 0, 3.0), -2.5, status="collision_initially", screened=True)
+    assert [c["iteration"] for c in select_candidates(records + [screened], 3, 15.0, "clearance")] == [3, 2, 1]
+    with pytest.raises(ValueError, match="order"):
+        select_candidates(records, 3, 15.0, "widest")
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 8), st.floats(0.0, 60.0))
+def test_clearance_order_chooses_from_the_same_band_with_the_same_separation(seed, count, separation):
+    rng = np.random.default_rng(seed)
+    records = [grasp(i + 1, q, float(rng.uniform(0, 4)), local=bool(rng.random() < 0.7))
+               for i, q in enumerate(random_quaternions(30, rng))]
+    chosen = select_candidates(records, count, separation, "clearance")
+    best = max(records, key=lambda r: (r["objective"], -r["iteration"]))
+    assert 1 <= len(chosen) <= count and all(objective_band(c) == objective_band(best) for c in chosen)
+    clear = np.round(clearance_deg(records, chosen))
+    assert list(clear) == sorted(clear, reverse=True)
+    for i, a in enumerate(chosen):
+        for b in chosen[:i]:
+            assert rotation_angle(np.array(a["quaternion"]), np.array(b["quaternion"])) >= np.deg2rad(separation)
+
+
 def test_recommend_prefers_local_success_then_success_then_epsilon():
     studies = [{"local_success_rate": 0.5, "success_rate": 0.9}, {"local_success_rate": 0.8, "success_rate": 0.8},
                {"local_success_rate": 0.8, "success_rate": 0.8}, {"local_success_rate": 0.8, "success_rate": 0.7}]
@@ -75,12 +116,15 @@ def test_a_run_returns_ranked_candidates_and_studies_the_recommended_one(tmp_pat
     rim = json.loads((run_dir / "summary.json").read_text())["rim_points"][0]
     candidates, recommended = rim["candidates"], rim["recommended"]
     assert 1 <= len(candidates) <= 3 and 0 <= recommended < len(candidates)
-    assert candidates[0]["iteration"] == rim["best_iteration"]
+    records, _ = read_evaluations(run_dir / "evaluations.mcap")
+    by_iteration = {record["iteration"]: record for record in records}
+    best = by_iteration[rim["best_iteration"]]
+    assert [c["iteration"] for c in candidates] == [  # the default order: clearest of the best band's edge first
+        r["iteration"] for r in select_candidates(records, 3, 15.0, "clearance")]
+    assert all(objective_band(by_iteration[c["iteration"]]) == objective_band(best) for c in candidates)
     assert all({"quaternion", "best_grasp", "epsilon", "objective", "success_rate", "local_success_rate"} <= set(c)
                for c in candidates)
-    records, _ = read_evaluations(run_dir / "evaluations.mcap")
     assert all(record["volume"] is None for record in records)  # the search scores epsilon only
-    by_iteration = {record["iteration"]: record for record in records}
     for candidate in candidates:  # the volume is rescored where it is reported
         logged = by_iteration[candidate["iteration"]]
         assert candidate["volume"] == (rescore_volume(logged) if logged["status"] == "success" else None)
@@ -136,4 +180,5 @@ def test_finalists_get_more_trials_and_the_recommended_one_is_the_best_over_both
     assert [c["finalist"] for c in record["candidates"]] == [False, True, True, False]
     assert [c["local_success_rate"] for c in record["candidates"]] == [0.6, 0.65, 0.95, 0.2]
     assert record["ranking"] == {key: settings[key] for key in ("candidates", "candidate_trials", "finalists",
-                                                                "finalist_trials", "candidate_separation_deg")}
+                                                                "finalist_trials", "candidate_separation_deg",
+                                                                "candidate_order")}

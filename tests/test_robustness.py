@@ -266,7 +266,8 @@ def test_trials_zero_disables_the_study(sdh_box):
                                                        "angle_noise_deg": 5.0, "friction_scale": 0.3,
                                                        "candidates": 5, "candidate_trials": 3,
                                                        "finalists": 2, "finalist_trials": 4,
-                                                       "candidate_separation_deg": 15.0}}
+                                                       "candidate_separation_deg": 15.0,
+                                                       "candidate_order": "objective"}}
     records = [{"iteration": 1, "objective": 1.0, "quaternion": PALM_DOWN.tolist(), "status": "object_slipped",
                 "epsilon": 0.0}]
     assert _stage_here(config, records, sdh_box) is None
@@ -302,6 +303,7 @@ def test_a_study_split_into_parts_is_the_whole_study(sdh_box):
     ("robustness.finalists=-1", "robustness.finalists: must be >= 0"),
     ("robustness.finalist_trials=0", "robustness.finalist_trials: must be >= 1"),
     ("robustness.candidate_separation_deg=-1", "robustness.candidate_separation_deg: must be >= 0"),
+    ("robustness.candidate_order=widest", "robustness.candidate_order: must be one of 'objective' or 'clearance'"),
 ])
 def test_robustness_config_is_validated(config_file, override, message):
     from quatgrasp.experiment.config import ConfigError, load_config
@@ -316,4 +318,4 @@ def test_robustness_config_defaults(config_file):
     assert load_config(config_file).resolved()["robustness"] == {
         "trials": 50, "position_noise": 0.005, "angle_noise_deg": 5.0, "friction_scale": 0.3,
         "candidates": 8, "candidate_trials": 10, "finalists": 2, "finalist_trials": 20,
-        "candidate_separation_deg": 15.0}
+        "candidate_separation_deg": 15.0, "candidate_order": "clearance"}

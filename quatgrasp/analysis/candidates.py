@@ -29,20 +29,50 @@ def objective_band(record: dict[str, Any]) -> tuple[str, bool, bool]:
     return (record["status"], success and bool(record.get("rim_local")), success and bool(record.get("disturbed")))
 
 
-def select_candidates(records: Sequence[dict[str, Any]], count: int = 5,
-                      separation_deg: float = 15.0) -> list[dict[str, Any]]:
-    """Up to `count` records of the best record's band, best objective first (earliest iteration on ties),
-    each at least `separation_deg` from every one chosen before it. Screened records never qualify."""
+#: How `select_candidates` orders the best band: by objective (the best epsilon first), or by clearance
+#: (farthest from any evaluated grasp outside the band first, then by objective).
+CANDIDATE_ORDERS = ("objective", "clearance")
+#: Clearances are compared in whole degrees up to this cap: beyond it a grasp counts as clear as any.
+CLEARANCE_CAP_DEG = 10.0
+
+
+def clearance_deg(records: Sequence[dict[str, Any]], members: Sequence[dict[str, Any]]) -> np.ndarray:
+    """Per member, the rotation angle (degrees, capped at `CLEARANCE_CAP_DEG`) to the nearest record of
+    `records` outside the members' band, screened ones included: how far the search has seen the band
+    reach around it, a free hint of how wide its window is."""
+    band = objective_band(members[0])
+    outside = np.array([record["quaternion"] for record in records if objective_band(record) != band], dtype=float)
+    if len(outside) == 0:
+        return np.full(len(members), CLEARANCE_CAP_DEG)
+    inside = np.array([member["quaternion"] for member in members], dtype=float)
+    closeness = np.clip(np.abs(inside @ outside.T), 0.0, 1.0).max(axis=1)
+    return np.minimum(np.rad2deg(2.0 * np.arccos(closeness)), CLEARANCE_CAP_DEG)
+
+
+def select_candidates(records: Sequence[dict[str, Any]], count: int = 5, separation_deg: float = 15.0,
+                      order: str = "objective") -> list[dict[str, Any]]:
+    """Up to `count` records of the best record's band, each at least `separation_deg` from every one chosen
+    before it. Screened records never qualify.
+
+    `order` "objective": best objective first (earliest iteration on ties). "clearance": the record
+    farthest from the band's edge as the search saw it first (`clearance_deg`, in whole degrees), then best
+    objective. The best-epsilon grasp of a narrow window often sits at its edge, where a few degrees lose
+    it; the clearest one sits inside.
+    """
+    if order not in CANDIDATE_ORDERS:
+        raise ValueError(f"order: expected one of {', '.join(CANDIDATE_ORDERS)}, got {order!r}")
     simulated = [record for record in records if not record.get("screened")]
     if not simulated or count < 1:
         return []
     ordered = sorted(simulated, key=lambda record: (-record["objective"], record["iteration"]))
     band = objective_band(ordered[0])
+    members = [record for record in ordered if objective_band(record) == band]
+    if order == "clearance":
+        clear = np.round(clearance_deg(records, members))
+        members = [members[i] for i in sorted(range(len(members)), key=lambda i: (-clear[i], i))]
     chosen: list[dict[str, Any]] = []
     separation = np.deg2rad(separation_deg)
-    for record in ordered:
-        if objective_band(record) != band:
-            continue
+    for record in members:
         q = np.asarray(record["quaternion"], dtype=float)
         if all(rotation_angle(q, np.asarray(other["quaternion"], dtype=float)) >= separation for other in chosen):
             chosen.append(record)

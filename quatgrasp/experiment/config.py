@@ -155,8 +155,9 @@ class RobustnessConfig(_Section):
     """Re-simulate each rim point's answer under noise (quatgrasp.analysis.robustness); trials 0 disables.
 
     Position noise is the radius (m) of a ball around the rim point, angle noise the largest rotation
-    (degrees), friction scale the half-width of the factor range [1 - s, 1 + s]. First the `candidates`
-    best distinct grasps of the best band (at least `candidate_separation_deg` apart) are perturbed
+    (degrees), friction scale the half-width of the factor range [1 - s, 1 + s]. First `candidates`
+    distinct grasps of the best band (at least `candidate_separation_deg` apart, chosen in
+    `candidate_order`: by objective, or clearest of the band's edge first) are perturbed
     `candidate_trials` times each; the `finalists` most robust of them get `finalist_trials` more (0 or 1:
     no second round) and the most robust finalist is recommended; then `trials` fresh perturbations study the
     recommended grasp (with `candidates: 1`, the best grasp, unranked).
@@ -168,6 +169,7 @@ class RobustnessConfig(_Section):
     finalists: int = Field(2, ge=0, le=50)
     finalist_trials: int = Field(20, ge=1)
     candidate_separation_deg: float = Field(15.0, ge=0, le=180, allow_inf_nan=False)
+    candidate_order: Literal["objective", "clearance"] = "clearance"
     position_noise: float = Field(0.005, ge=0, allow_inf_nan=False)
     angle_noise_deg: float = Field(5.0, ge=0, le=180, allow_inf_nan=False)
     friction_scale: float = Field(0.3, ge=0, lt=1)

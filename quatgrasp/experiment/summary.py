@@ -79,10 +79,13 @@ def reported_volume(record: dict[str, Any]) -> float | None:
     return float(rescore_volume(record))
 
 
-def studied_iteration(record: dict[str, Any]) -> int | None:
-    """The evaluation a robustness record's candidates start from: the best grasp it was made for."""
-    candidates = record.get("candidates")
-    return candidates[0]["iteration"] if candidates else record.get("best_iteration")
+def made_for(study: dict[str, Any], records: Sequence[dict[str, Any]]) -> bool:
+    """Whether a robustness record was made for this search: each of its candidates (or, without any, the
+    grasp it studied) is one of `records`, the same iteration at the same orientation."""
+    orientations = {record["iteration"]: record["quaternion"] for record in records}
+    studied = study.get("candidates") or [{"iteration": study.get("best_iteration"),
+                                           "quaternion": study.get("quaternion")}]
+    return all(orientations.get(entry["iteration"]) == entry["quaternion"] for entry in studied)
 
 
 def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequence[dict[str, Any]],
@@ -91,13 +94,13 @@ def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequenc
     """The summary of one rim point's evaluations: best (earliest on ties), first success, simulated and
     screened counts (and whether the screen limit ended the search), the candidates ranked under
     perturbation with the index of the `recommended` one, and the recommended grasp's robustness study
-    (None when disabled, not yet run, or made for another best grasp)."""
+    (None when disabled, not yet run, or made for another search's grasps)."""
     from quatgrasp.optim import SCREENED_PER_BUDGET
 
     ordered = sorted(records, key=lambda record: record["iteration"])
     screened = sum(1 for record in ordered if record.get("screened"))
     best = best_record(ordered)
-    if robustness is not None and (best is None or studied_iteration(robustness) != best["iteration"]):
+    if robustness is not None and (best is None or not made_for(robustness, ordered)):
         robustness = None
     first_success = next((record["iteration"] for record in ordered if record["status"] == "success"), None)
     return {

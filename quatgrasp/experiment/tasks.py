@@ -239,7 +239,8 @@ NOISE_KEYS = ("position_noise", "angle_noise_deg", "friction_scale")
 RANKING_SEED_OFFSET = 1_000_003
 FINALIST_SEED_OFFSET = 2 * RANKING_SEED_OFFSET
 #: The settings of the ranking, logged with a study so that a resumed run knows whether it still holds.
-RANKING_KEYS = ("candidates", "candidate_trials", "finalists", "finalist_trials", "candidate_separation_deg")
+RANKING_KEYS = ("candidates", "candidate_trials", "finalists", "finalist_trials", "candidate_separation_deg",
+                "candidate_order")
 
 
 def robustness_settings(config: dict[str, Any]) -> dict[str, Any] | None:
@@ -287,7 +288,7 @@ def robustness_stage(config: dict[str, Any], rim_index: int, rim_point: np.ndarr
                      ) -> Generator[list[Request], list[Any], dict[str, Any] | None]:
     """Candidates re-ranked under perturbation, then the full robustness study of the recommended one.
 
-    The candidates are the top `robustness.candidates` distinct grasps of the best band
+    The candidates are `robustness.candidates` distinct grasps of the best band in `candidate_order`
     (`quatgrasp.analysis.candidates`), each perturbed `candidate_trials` times; the `finalists` most robust
     get `finalist_trials` more (a second seed) and the recommended grasp is the most robust finalist over
     both rounds. With one candidate there is nothing to rank and the study is of the best grasp. A
@@ -300,8 +301,8 @@ def robustness_stage(config: dict[str, Any], rim_index: int, rim_point: np.ndarr
     from quatgrasp.analysis.robustness import join_parts
 
     settings = robustness_settings(config)
-    candidates = select_candidates(records, settings["candidates"], settings["candidate_separation_deg"]) \
-        if settings is not None else []
+    candidates = select_candidates(records, settings["candidates"], settings["candidate_separation_deg"],
+                                   settings["candidate_order"]) if settings is not None else []
     if not candidates:
         return None
     seed = int(config["optimizer"]["seed"])

@@ -210,7 +210,8 @@ def _robustness_note(run: RunData) -> str:
 
 
 def _turned_from_first(entry: Any, first: Any) -> str:
-    """Degrees a candidate's orientation is turned from candidate 0's (the best grasp), a dash when unknown."""
+    """Degrees a candidate's orientation is turned from candidate 0's (the first in the candidate order), a dash
+    when unknown."""
     try:
         angle = rotation_angle(np.asarray(entry["quaternion"], dtype=float),
                                np.asarray(first["quaternion"], dtype=float))
