@@ -182,3 +182,18 @@ def test_finalists_get_more_trials_and_the_recommended_one_is_the_best_over_both
     assert record["ranking"] == {key: settings[key] for key in ("candidates", "candidate_trials", "finalists",
                                                                 "finalist_trials", "candidate_separation_deg",
                                                                 "candidate_order")}
+
+
+def test_a_summary_keeps_a_study_only_when_its_candidates_are_this_searchs_grasps():
+    from quatgrasp.experiment.summary import summarize_rim_point
+
+    base = np.array([1.0, 0.0, 0.0, 0.0])
+    records = [grasp(1, base, 3.7), grasp(2, _turned(base, 1, 40.0), 3.55)]
+    study = {"best_iteration": 2, "quaternion": records[1]["quaternion"], "trials": 4, "success_rate": 1.0,
+             "local_success_rate": 1.0, "recommended": 0,
+             "candidates": [{"iteration": 2, "quaternion": records[1]["quaternion"]},
+                            {"iteration": 1, "quaternion": records[0]["quaternion"]}]}
+    kept = summarize_rim_point(0, [0.0, 0.0, 0.0], records, 1.0, study)
+    assert kept["recommended"] == 0 and kept["candidates"] == study["candidates"]  # not led by the best grasp
+    moved = {**study, "candidates": [{"iteration": 2, "quaternion": records[0]["quaternion"]}]}
+    assert summarize_rim_point(0, [0.0, 0.0, 0.0], records, 1.0, moved)["candidates"] is None

@@ -79,13 +79,15 @@ def reported_volume(record: dict[str, Any]) -> float | None:
     return float(rescore_volume(record))
 
 
-def made_for(study: dict[str, Any], records: Sequence[dict[str, Any]]) -> bool:
-    """Whether a robustness record was made for this search: each of its candidates (or, without any, the
-    grasp it studied) is one of `records`, the same iteration at the same orientation."""
+def made_for(study: dict[str, Any], records: Sequence[dict[str, Any]], best: dict[str, Any]) -> bool:
+    """Whether a robustness record was made for this search: each of its candidates is one of `records`, the
+    same iteration at the same orientation (a record without candidates, from before them, studied the
+    `best` grasp alone)."""
+    candidates = study.get("candidates")
+    if not candidates:
+        return study.get("best_iteration") == best["iteration"]
     orientations = {record["iteration"]: record["quaternion"] for record in records}
-    studied = study.get("candidates") or [{"iteration": study.get("best_iteration"),
-                                           "quaternion": study.get("quaternion")}]
-    return all(orientations.get(entry["iteration"]) == entry["quaternion"] for entry in studied)
+    return all(orientations.get(entry["iteration"]) == entry["quaternion"] for entry in candidates)
 
 
 def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequence[dict[str, Any]],
@@ -100,7 +102,7 @@ def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequenc
     ordered = sorted(records, key=lambda record: record["iteration"])
     screened = sum(1 for record in ordered if record.get("screened"))
     best = best_record(ordered)
-    if robustness is not None and (best is None or not made_for(robustness, ordered)):
+    if robustness is not None and (best is None or not made_for(robustness, ordered, best)):
         robustness = None
     first_success = next((record["iteration"] for record in ordered if record["status"] == "success"), None)
     return {
