@@ -25,8 +25,8 @@ import numpy as np
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import Config, load_config
 from quatgrasp.experiment.execute import execute, simulator_for
-from quatgrasp.experiment.pool import workers_for
 from quatgrasp.experiment.folders import CONFIG_FILE, LOG_FILE, RunFolder
+from quatgrasp.experiment.pool import workers_for
 from quatgrasp.experiment.run_state import RunSession, check_results_version, simulated_count
 from quatgrasp.experiment.tasks import build_object, rim_points_of
 from quatgrasp.workers import Executor
