@@ -637,3 +637,13 @@ def test_candidates_are_tabled_when_the_grasps_cannot_be_rendered(complete_run: 
     page.feed((complete_run / "report" / "index.html").read_text())
     assert set(page.rows) == {(0, 0), (0, 1)} and page.recommended_rows == {(0, 1)} and not page.figures
     assert "3/4" in page.rows[(0, 1)] and "2/4" in page.rows[(0, 0)]
+
+
+def test_the_first_table_names_the_studied_candidate_unless_it_is_the_best_grasp():
+    from quatgrasp.report.html import studied_candidate
+
+    row = {"best_iteration": 7, "robustness": {"trials": 50}, "recommended": 0,
+           "candidates": [{"iteration": 9}, {"iteration": 7}]}
+    assert studied_candidate(row) == 0  # candidate 0 is the clearest grasp, not the best one
+    assert studied_candidate({**row, "recommended": 1}) is None  # the study is the best grasp's own
+    assert studied_candidate({**row, "robustness": None}) is None and studied_candidate({**row, "recommended": 5}) is None

@@ -86,11 +86,16 @@ def rate_text(rate: Any, trials: Any, percent: bool = True) -> str:
 
 
 def studied_candidate(row: dict[str, Any]) -> int | None:
-    """The candidate whose robustness study a rim point's row shows when it is not the best grasp
-    (candidate 0), else None: the study is of the recommended candidate."""
+    """The candidate whose robustness study a rim point's row shows when that candidate is not the best grasp
+    itself, else None. The study is the recommended candidate's; candidate 0 is the best grasp only when the
+    candidates are in objective order."""
+    candidates = summary_candidates(row)
     recommended = row.get("recommended")
-    if not summary_candidates(row) or not row.get("robustness") or isinstance(recommended, bool) \
-            or not isinstance(recommended, int) or recommended == 0:
+    if not candidates or not row.get("robustness") or isinstance(recommended, bool) \
+            or not isinstance(recommended, int) or not 0 <= recommended < len(candidates):
+        return None
+    entry = candidates[recommended]
+    if isinstance(entry, dict) and entry.get("iteration") == row.get("best_iteration"):
         return None
     return recommended
 
