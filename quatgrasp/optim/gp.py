@@ -58,12 +58,12 @@ def _solve_lower(L: np.ndarray, b: np.ndarray) -> np.ndarray:
     return solution
 
 
-
 def average_ranks(counts: np.ndarray) -> np.ndarray:
     """The rank (1 to n) of each distinct value of a sorted sample whose values occur `counts` times, ties
     sharing their mean rank, as `scipy.stats.rankdata` gives them (without its 0.5 s import)."""
     upper = np.cumsum(counts)
     return upper - (counts - 1) / 2.0
+
 
 class _Factor:
     """The Cholesky factor of K + jitter I for one kappa, with L^-1 y and L^-1 1 (buffers sized `capacity`)."""
