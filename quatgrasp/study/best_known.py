@@ -109,11 +109,13 @@ def tasks_of(targets: Sequence[dict[str, Any]], grid: int, refine: int, starts: 
 def rim_grasp_candidates(records: Sequence[dict[str, Any]], count: int,
                          separation_deg: float) -> list[dict[str, Any]]:
     """The top `count` rim grasps of some evaluations, at least `separation_deg` apart, best objective
-    (so best epsilon) first: the runs' candidate selection, confined to the rim-grasp band."""
+    (so best epsilon) first: the runs' candidate selection in objective order, as it was when the
+    yardsticks were frozen, confined to the rim-grasp band. (The runs' default, clearance, needs the
+    evaluations outside the band, which this filter leaves out.)"""
     from quatgrasp.analysis.candidates import select_candidates
 
     return select_candidates([record for record in records if is_rim_grasp(record["objective"])], count,
-                             separation_deg)
+                             separation_deg, order="objective")
 
 
 def robust_yardstick(records: Sequence[dict[str, Any]], count: int, separation_deg: float,
