@@ -220,9 +220,11 @@ class LocalExecutor(_Base):
             self._spawn()
 
     def submit(self, fn: Unit, payload: Any) -> int:
+        """Queue a unit and hand it to an idle worker at once, so it runs while the caller goes on."""
         job = next(self._ids)
         self._queue.append((job, fn, payload))
         self._units[job] = (fn, payload)
+        self._dispatch()
         return job
 
     def _spawn(self) -> _Process:

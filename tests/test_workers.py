@@ -84,6 +84,26 @@ def test_local_workers_start_at_once_and_import_their_preload_before_the_first_u
         assert [result for _, result in executor.map_unordered(loaded, [module])][0][1] is False
 
 
+def touch(path: str, worker: Worker) -> str:
+    """Create the file `path` (a side effect the test can see while the unit's result is unread)."""
+    Path(path).touch()
+    return path
+
+
+def test_a_submitted_unit_starts_on_an_idle_worker_before_results_are_asked_for(tmp_path: Path):
+    """The parent logs a batch while the workers simulate the next: `submit` must hand work out itself."""
+    import time
+
+    marker = tmp_path / "ran"
+    with LocalExecutor(2) as executor:
+        job = executor.submit(touch, str(marker))
+        deadline = time.monotonic() + 30
+        while not marker.exists() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert marker.exists()  # nobody has iterated results() yet
+        assert list(executor.results()) == [(job, str(marker))]
+
+
 def test_the_cache_keeps_the_most_recently_used_objects():
     builds: list[str] = []
     keys = [f"test-cache-{index}" for index in range(CACHE_SIZE + 1)]

@@ -6,7 +6,9 @@ study, is one unit of work on a `quatgrasp.workers` executor (this process, loca
 Dask cluster), so every worker stays busy whatever the number of rim points: a search's batch
 (`optimizer.batch`) spreads over the workers, and several searches run side by side. A search is told its
 batch in proposal order once the whole batch is back, so the records depend on the seed and the batch
-size, never on the number of workers or on which finished first. A unit reuses its worker's simulator for
+size, never on the number of workers or on which finished first. The batch's records are logged once
+the next batch is out, so the workers simulate while this process writes (a kill loses at most that
+batch, which a resume simulates again identically). A unit reuses its worker's simulator for
 the same object, gripper and sim settings (`simulator_key`). A rim point whose whole budget was salvaged
 from the log replays here without simulating, which checks that the log belongs to this config (the
 optimiser must ask for exactly the logged orientations).
@@ -99,6 +101,7 @@ class _Search:
     session: RunSession
     config: dict[str, Any]
     key: str
+    unlogged: list[dict[str, Any]]
     answers: list[Any] = field(default_factory=list)
     waiting: int = 0
 
@@ -107,7 +110,8 @@ def execute(sessions: Sequence[RunSession], executor: Executor,
             on_record: Callable[[RunSession, dict[str, Any]], None] | None = None,
             on_done: Callable[[RunSession], None] | None = None,
             on_start: Callable[[int], None] | None = None) -> None:
-    """Search every rim point of `sessions` still to do on `executor`, writing records as they are told.
+    """Search every rim point of `sessions` still to do on `executor`, logging each batch's records once the
+    next batch is out.
 
     Sessions start in order, each with all its rim points, whenever fewer than `UNITS_PER_WORKER` units
     per worker are out, so runs finish in order and the workers never wait for the next batch of one
@@ -122,26 +126,33 @@ def execute(sessions: Sequence[RunSession], executor: Executor,
     bundled = str(models_dir())
     units: dict[int, tuple[_Search, int]] = {}
 
-    def emit_for(session: RunSession) -> Callable[[dict[str, Any]], None]:
-        def emit(record: dict[str, Any]) -> None:
-            session.log_record(record)
+    def log(search: _Search) -> None:
+        """Write the search's records told since the last call, in the order it told them."""
+        for record in search.unlogged:
+            search.session.log_record(record)
             if on_record is not None:
-                on_record(session, record)
-        return emit
+                on_record(search.session, record)
+        search.unlogged.clear()
 
     def advance(search: _Search, answers: list[Any] | None) -> None:
-        """Send the search its answers and submit what it asks next, or finish its rim point."""
+        """Send the search its answers, submit what it asks next and only then log the records just told
+        (the workers simulate meanwhile), or finish its rim point."""
         try:
             requests = search.generator.send(answers)
         except StopIteration as stop:
+            log(search)
             search.session.finish_rim(stop.value)
             if search.session.done and on_done is not None:
                 on_done(search.session)
             return
+        except BaseException:
+            log(search)  # what it told before failing is kept
+            raise
         search.answers, search.waiting = [None] * len(requests), len(requests)
         for slot, request in enumerate(requests):
             job = executor.submit(perform, WorkUnit(request, search.config, search.key, bundled))
             units[job] = (search, slot)
+        log(search)
 
     def start_sessions() -> None:
         while waiting_sessions and len(units) < UNITS_PER_WORKER * executor.workers:
@@ -150,7 +161,8 @@ def execute(sessions: Sequence[RunSession], executor: Executor,
             for task in session.tasks():
                 key = simulator_key(task.config)  # once per rim point: it hashes the files of user meshes
                 simulator = cached(key, lambda task=task: build_simulator(task.config))  # for prechecks
-                search = _Search(rim_search(task, simulator, emit_for(session)), session, task.config, key)
+                unlogged: list[dict[str, Any]] = []
+                search = _Search(rim_search(task, simulator, unlogged.append), session, task.config, key, unlogged)
                 advance(search, None)
 
     start_sessions()
