@@ -2,8 +2,9 @@
 
 One simulation's best objective is a knife edge: turned by half a degree, many best grasps are lost. So a
 rim point's answer is not its single best sample but `candidates`: k distinct grasps of the best objective
-band (at least `separation_deg` apart, so they are different regions, not one grasp twice; by default the
-ones the search saw farthest from the band's edge first, see `select_candidates`), each re-simulated under
+band (at least `separation_deg` apart, by default twice the perturbation's largest turn, so that no two
+are perturbed into the same orientations; by default the ones the search saw farthest from the band's edge
+first, see `select_candidates`), each re-simulated under
 the robustness perturbations, and `recommended`: the candidate that stays a local
 (rim) success most often, ties going to the higher nominal epsilon. A few trials per candidate tell a
 grasp that holds in 9 of 10 from one that holds in 5, not from one that holds in 10, so the most robust

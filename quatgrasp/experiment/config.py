@@ -168,7 +168,7 @@ class RobustnessConfig(_Section):
     candidate_trials: int = Field(10, ge=1)
     finalists: int = Field(2, ge=0, le=50)
     finalist_trials: int = Field(20, ge=1)
-    candidate_separation_deg: float = Field(15.0, ge=0, le=180, allow_inf_nan=False)
+    candidate_separation_deg: float = Field(10.0, ge=0, le=180, allow_inf_nan=False)
     candidate_order: Literal["objective", "clearance"] = "clearance"
     position_noise: float = Field(0.005, ge=0, allow_inf_nan=False)
     angle_noise_deg: float = Field(5.0, ge=0, le=180, allow_inf_nan=False)

@@ -7,7 +7,7 @@ to every improvement on its best value; `SUCCESSES` improvements in a row double
 the initial length), `FAILURES` steps in a row without one halve it. When L falls below the initial length
 / `SHRINKAGE`, the region is spent: the next one starts at the best rotation the GP holds that is at least
 `SEPARATION_DEG` from every spent centre, so that successive regions refine disjoint windows (the distance
-is the candidates' own, so that each region can give a distinct candidate).
+was the answer stage's candidate separation when this option was measured; that default is now 10).
 """
 
 from __future__ import annotations

@@ -42,6 +42,10 @@ TARGET_SECTIONS = ("object", "rim_points", "gripper", "sim")
 #: this one is far from both. Every candidate of every rim point sees the same draws (common random
 #: numbers): candidates differ by their grasps, not by their luck.
 R_STAR_SEED = 2_000_029
+#: How far apart R*'s grasps are (degrees): 15, the separation of the runs' candidates when the yardsticks
+#: were frozen. Fixed here, not read from the runs' `robustness.candidate_separation_deg`, so a later
+#: default of the answer stage does not move the yardstick it is judged by.
+R_STAR_SEPARATION_DEG = 15.0
 
 
 @dataclass(frozen=True)
@@ -183,7 +187,7 @@ def run_best_known_task(task: BestKnownTask, worker: Worker) -> dict[str, Any]:
         robust_started = time.perf_counter()
         settings = task.config["robustness"]
         noise = {key: settings[key] for key in NOISE_KEYS}
-        entry.update(robust_yardstick(records, task.robust, settings["candidate_separation_deg"], lambda q: (
+        entry.update(robust_yardstick(records, task.robust, R_STAR_SEPARATION_DEG, lambda q: (
             perturbation_trials(simulator, point, q, trials=settings["trials"], seed=R_STAR_SEED, **noise).summary())))
         entry["robust_wall_time_s"] = time.perf_counter() - robust_started
     return {**entry, "wall_time_s": time.perf_counter() - started}
