@@ -2,14 +2,14 @@
 
 One simulation's best objective is a knife edge: turned by half a degree, many best grasps are lost. So a
 rim point's answer is not its single best sample but `candidates`: k distinct grasps of the best objective
-band (at least `separation_deg` apart, by default twice the perturbation's largest turn, so that no two
-are perturbed into the same orientations; by default the ones the search saw farthest from the band's edge
-first, see `select_candidates`), each re-simulated under
-the robustness perturbations, and `recommended`: the candidate that stays a local
-(rim) success most often, ties going to the higher nominal epsilon. A few trials per candidate tell a
-grasp that holds in 9 of 10 from one that holds in 5, not from one that holds in 10, so the most robust
-few (the finalists) get more trials before one is recommended: a small successive-halving round, as in
-best-arm identification. Every method gets the same stage.
+band (at least `separation_deg` apart; the runs' 10 degrees are twice the default perturbation's largest
+turn, so no two candidates are perturbed into the same orientation; by default the ones the search saw
+farthest from the band's edge come first, see `select_candidates`), each re-simulated under the robustness
+perturbations, and `recommended`: the candidate that stays a local (rim) success most often, ties going to
+the higher nominal epsilon. A few trials per candidate tell a grasp that holds in 9 of 10 from one that
+holds in 5, not from one that holds in 10, so the most robust few (the finalists) get more trials before
+one is recommended: a small successive-halving round, as in best-arm identification. Every method gets
+the same stage.
 """
 
 from __future__ import annotations
