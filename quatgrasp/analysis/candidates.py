@@ -47,8 +47,8 @@ def clearance_deg(records: Sequence[dict[str, Any]], members: Sequence[dict[str,
     if len(outside) == 0:
         return np.full(len(members), CLEARANCE_CAP_DEG)
     inside = np.array([member["quaternion"] for member in members], dtype=float)
-    closeness = np.clip(np.abs(inside @ outside.T), 0.0, 1.0).max(axis=1)
-    return np.minimum(np.rad2deg(2.0 * np.arccos(closeness)), CLEARANCE_CAP_DEG)
+    nearest = rotation_angle(inside[:, None, :], outside[None, :, :]).min(axis=1)
+    return np.minimum(np.rad2deg(nearest), CLEARANCE_CAP_DEG)
 
 
 def select_candidates(records: Sequence[dict[str, Any]], count: int = 5, separation_deg: float = 15.0,
