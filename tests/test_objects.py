@@ -16,6 +16,7 @@ from quatgrasp.objects import decompose
 from quatgrasp.objects.decompose import decomposition_key, points_inside_parts, precomputed_path
 from quatgrasp.objects.mesh import up_axis_rotation
 from quatgrasp.objects.procedural import BUNDLED, DEVELOPMENT, Goblet, Mug, Pan, revolve_profile
+from quatgrasp.quality import torque_scale_for
 from quatgrasp.resources import models_dir
 
 
@@ -48,7 +49,8 @@ def test_stl_box_loads_with_known_mass_and_inertia(tmp_path):
     expected = obj.mass / 12 * np.diag([0.05**2 + 0.02**2, 0.1**2 + 0.02**2, 0.1**2 + 0.05**2])
     np.testing.assert_allclose(obj.inertia, expected, atol=1e-12)
     np.testing.assert_allclose(obj.center_of_mass, 0.0, atol=1e-12)
-    assert obj.r_max == pytest.approx(np.linalg.norm([0.05, 0.025, 0.01]))
+    assert torque_scale_for(obj.mesh.vertices, obj.center_of_mass) == pytest.approx(
+        1.0 / np.linalg.norm([0.05, 0.025, 0.01]))
     assert obj.table_z == pytest.approx(-0.01)
     assert len(obj.parts) == 1 and obj.parts[0].is_convex
 

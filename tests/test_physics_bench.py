@@ -28,7 +28,7 @@ def _box() -> GraspObject:
     com, mass = np.asarray(mesh.center_mass), 0.2
     return GraspObject(name="box", path=Path("box"), mesh=mesh, parts=[mesh], mass=mass, friction=0.8,
                        center_of_mass=com, inertia=mesh.moment_inertia * (mass / mesh.mass),
-                       r_max=float(np.linalg.norm(mesh.vertices - com, axis=1).max()), table_z=0.0)
+                       table_z=0.0)
 
 
 @pytest.fixture(scope="module")

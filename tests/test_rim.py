@@ -96,7 +96,7 @@ def _as_object(mesh: trimesh.Trimesh) -> GraspObject:
     """A GraspObject around `mesh` without loading a file (rim candidates need only the mesh)."""
     return GraspObject(name="box", path=Path("box.stl"), mesh=mesh,
                        parts=[mesh], mass=1.0, friction=0.8, center_of_mass=np.zeros(3),
-                       inertia=np.eye(3), r_max=1.0, table_z=float(mesh.bounds[0, 2]))
+                       inertia=np.eye(3), table_z=float(mesh.bounds[0, 2]))
 
 
 def test_explicit_points_are_validated(goblet):

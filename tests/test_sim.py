@@ -29,7 +29,7 @@ def box_object(extents=(0.04, 0.04, 0.12), mass=0.2, friction=0.8) -> GraspObjec
     com = np.asarray(mesh.center_mass)
     return GraspObject(name="box", path=Path("box"), mesh=mesh, parts=[mesh], mass=mass, friction=friction,
                        center_of_mass=com, inertia=mesh.moment_inertia * (mass / mesh.mass),
-                       r_max=float(np.linalg.norm(mesh.vertices - com, axis=1).max()), table_z=0.0)
+                       table_z=0.0)
 
 
 @pytest.fixture(scope="module")

@@ -198,7 +198,6 @@ def load_object(path: str | Path, scale: float = 1.0, up_axis: str = "auto", mas
     volume = float(sum(solid.volume for solid in solids))
     total_mass = float(mass) if mass is not None else (density or DEFAULT_DENSITY) * volume
     center, inertia, _ = mass_properties(solids, total_mass)
-    r_max = float(np.linalg.norm(mesh.vertices - center, axis=1).max())
     return GraspObject(name=path.stem, path=path, mesh=mesh, parts=parts, mass=total_mass,
-                       friction=float(friction), center_of_mass=center, inertia=inertia, r_max=r_max,
+                       friction=float(friction), center_of_mass=center, inertia=inertia,
                        table_z=float(mesh.bounds[0, 2]))

@@ -16,7 +16,6 @@ class GraspObject:
     `mesh` is the repaired surface (rendering, rim points, distances); `parts` are the convex pieces
     MuJoCo collides with (MuJoCo collides a mesh geom as its hull, so concave objects need several).
     `inertia` is the 3x3 inertia tensor about `center_of_mass`, in object-frame axes.
-    `r_max` is the largest distance from the centre of mass to the mesh (GWS torque scale 1 / r_max);
     `table_z` is the lowest z of the mesh, where the supporting table plane lies.
     """
 
@@ -28,7 +27,6 @@ class GraspObject:
     friction: float
     center_of_mass: np.ndarray
     inertia: np.ndarray
-    r_max: float
     table_z: float
 
     @property
