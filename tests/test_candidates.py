@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from quatgrasp.analysis.candidates import (CLEARANCE_CAP_DEG, clearance_deg, objective_band, recommend,
-                                          select_candidates)
+from quatgrasp.analysis.candidates import (CLEARANCE_CAP_DEG, WINDOW_STEP, clearance_deg, objective_band,
+                                          recommend, select_candidates, window_centre)
 from quatgrasp.cli import app
 from quatgrasp.experiment.log import read_evaluations, read_robustness
 from quatgrasp.geometry.s3 import quat_multiply, random_quaternions, rotation_angle
@@ -158,7 +158,7 @@ def test_finalists_get_more_trials_and_the_recommended_one_is_the_best_over_both
     quaternions = [rotation_vector_quaternions(np.array([0.0, 0.0, a])) for a in angles]
     records = [grasp(i + 1, q, 3.6 - 0.01 * i) for i, q in enumerate(quaternions)]
     settings = {**RobustnessConfig().model_dump(), "trials": 6, "candidates": 4, "candidate_trials": 10,
-                "finalists": 2, "finalist_trials": 10}
+                "finalists": 2, "finalist_trials": 10, "recenter": False}
     stage = robustness_stage({"optimizer": {"seed": 7}, "robustness": settings}, 0, np.zeros(3), records)
     first = stage.send(None)
     assert {r.seed for r in first} == {7 + RANKING_SEED_OFFSET} and len(first) == 4
@@ -181,7 +181,7 @@ def test_finalists_get_more_trials_and_the_recommended_one_is_the_best_over_both
     assert [c["local_success_rate"] for c in record["candidates"]] == [0.6, 0.65, 0.95, 0.2]
     assert record["ranking"] == {key: settings[key] for key in ("candidates", "candidate_trials", "finalists",
                                                                 "finalist_trials", "candidate_separation_deg",
-                                                                "candidate_order")}
+                                                                "candidate_order", "recenter")}
 
 
 def test_a_summary_keeps_a_study_only_when_its_candidates_are_this_searchs_grasps():
@@ -195,5 +195,85 @@ def test_a_summary_keeps_a_study_only_when_its_candidates_are_this_searchs_grasp
                             {"iteration": 1, "quaternion": records[0]["quaternion"]}]}
     kept = summarize_rim_point(0, [0.0, 0.0, 0.0], records, 1.0, study)
     assert kept["recommended"] == 0 and kept["candidates"] == study["candidates"]  # not led by the best grasp
+    centre = {"iteration": None, "recentred_from": 0, "quaternion": _turned(base, 0, 2.0).tolist()}
+    with_centre = {**study, "candidates": [*study["candidates"], centre], "recommended": 2}
+    assert summarize_rim_point(0, [0.0, 0.0, 0.0], records, 1.0, with_centre)["recommended"] == 2
     moved = {**study, "candidates": [{"iteration": 2, "quaternion": records[0]["quaternion"]}]}
     assert summarize_rim_point(0, [0.0, 0.0, 0.0], records, 1.0, moved)["candidates"] is None
+
+
+def test_window_centre_is_none_when_every_trial_held_or_none_did():
+    vectors = np.random.default_rng(0).normal(scale=0.05, size=(10, 3))
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    assert window_centre(q, vectors, np.ones(10, dtype=bool)) is None
+    assert window_centre(q, vectors, np.zeros(10, dtype=bool)) is None
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 2), st.floats(-0.06, 0.06))
+def test_window_centre_turns_towards_where_the_trials_held(seed, axis, edge):
+    """Trials held on one side of a plane through the window: the grasp turns across to that side, by
+    WINDOW_STEP times the distance between the centres of the trials that held and those that did not."""
+    rng = np.random.default_rng(seed)
+    q = random_quaternions(1, rng)[0]
+    vectors = rng.uniform(-0.087, 0.087, size=(200, 3))  # within about 5 degrees per axis
+    held = vectors[:, axis] > edge
+    centre = window_centre(q, vectors, held)
+    turn = WINDOW_STEP * (vectors[held].mean(axis=0) - vectors[~held].mean(axis=0))
+    assert np.linalg.norm(centre) == pytest.approx(1.0, abs=1e-12)
+    assert rotation_angle(centre, q) == pytest.approx(np.linalg.norm(turn), rel=1e-9, abs=1e-12)
+    assert turn[axis] > 0 and abs(turn[axis]) > 2 * np.abs(np.delete(turn, axis)).max()
+    np.testing.assert_allclose(quat_multiply(rotation_vector_quaternions(turn), q), centre, atol=1e-15)
+
+
+def _one_sided(request, held_side: int):
+    """A RobustnessResult for a TrialsRequest part whose trials turn +-1 degree about x, holding on one side
+    (+1: where the turn is positive)."""
+    from quatgrasp.analysis.robustness import RobustnessResult
+
+    count = request.part[1] - request.part[0]
+    sign = np.where(np.arange(count) % 2 == 0, 1.0, -1.0)
+    vectors = np.zeros((count, 3))
+    vectors[:, 0] = np.deg2rad(1.0) * sign
+    held = sign == held_side
+    return RobustnessResult(count, 0.005, 5.0, 0.3, request.seed,
+                            tuple("success" if h else "object_dropped" for h in held), np.zeros(count),
+                            held, np.zeros((count, 3)), vectors, np.ones(count))
+
+
+@pytest.mark.parametrize("lands_in_band", [True, False])
+def test_recenter_moves_the_recommended_finalist_into_its_window_and_recommends_it_if_it_stays_in_band(
+        lands_in_band):
+    from quatgrasp.experiment.config import RobustnessConfig
+    from quatgrasp.experiment.tasks import GraspRequest, robustness_stage
+
+    quaternions = [rotation_vector_quaternions(np.array([0.0, 0.0, a])) for a in np.deg2rad([0.0, 40.0])]
+    records = [grasp(i + 1, q, 3.6 - 0.01 * i) for i, q in enumerate(quaternions)]
+    settings = {**RobustnessConfig().model_dump(), "trials": 4, "candidates": 2, "candidate_trials": 10,
+                "finalists": 2, "finalist_trials": 10, "recenter": True}
+    stage = robustness_stage({"optimizer": {"seed": 3}, "robustness": settings}, 0, np.zeros(3), records)
+    first = stage.send(None)
+    second = stage.send([_one_sided(r, +1) for r in first])
+    (request,) = stage.send([_one_sided(r, +1) if r.quaternion == tuple(records[0]["quaternion"])
+                             else _fabricated(r, 2, 2) for r in second])
+    assert isinstance(request, GraspRequest)  # candidate 0 is recommended (10 of 20 against 7 of 20)
+    moved = np.asarray(request.quaternion)
+    np.testing.assert_allclose(moved, _turned(np.asarray(records[0]["quaternion"]), 0, 2.0 * WINDOW_STEP), atol=1e-12)
+    nominal = {**{k: v for k, v in records[0].items() if k not in ("iteration", "quaternion")},
+               "status": "success" if lands_in_band else "object_slipped", "epsilon": 0.4, "objective": 3.55,
+               "volume": 0.001, "contacts": []}
+    (study,) = stage.send([nominal])
+    expected = moved if lands_in_band else np.asarray(records[0]["quaternion"])
+    np.testing.assert_allclose(study.quaternion, expected, atol=0)
+    try:
+        stage.send([_fabricated(study, 4, 4)])
+    except StopIteration as stop:
+        record = stop.value
+    entries = record["candidates"]
+    assert record["best_iteration"] == 1
+    if lands_in_band:
+        assert record["recommended"] == 2 and len(entries) == 3
+        assert entries[2]["iteration"] is None and entries[2]["recentred_from"] == 0
+        assert entries[2]["epsilon"] == 0.4 and entries[2]["trials"] == 4  # its figures are the study's
+    else:
+        assert record["recommended"] == 0 and len(entries) == 2

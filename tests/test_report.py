@@ -628,15 +628,20 @@ def test_candidates_are_tabled_when_the_grasps_cannot_be_rendered(complete_run: 
                            "status": "success", "trials": 4, "success_rate": 0.5, "local_success_rate": 0.25},
                           {"iteration": 3, "quaternion": RECORDS[2]["quaternion"], "objective": 0.04,
                            "epsilon": 0.04, "status": "success", "trials": 4, "success_rate": 1.0,
-                           "local_success_rate": 0.75}]
-    best["recommended"] = 1
+                           "local_success_rate": 0.75},
+                          {"iteration": None, "recentred_from": 1, "quaternion": RECORDS[2]["quaternion"],
+                           "objective": 0.05, "epsilon": 0.05, "status": "success", "trials": 4,
+                           "success_rate": 1.0, "local_success_rate": 1.0}]
+    best["recommended"] = 2
     (complete_run / "summary.json").write_text(json.dumps(summary))
     result = invoke(str(complete_run), "--renderer", "matplotlib")
     assert result.exit_code == 0, result.output
     page = CandidatePage()
     page.feed((complete_run / "report" / "index.html").read_text())
-    assert set(page.rows) == {(0, 0), (0, 1)} and page.recommended_rows == {(0, 1)} and not page.figures
+    assert set(page.rows) == {(0, 0), (0, 1), (0, 2)} and page.recommended_rows == {(0, 2)} and not page.figures
     assert "3/4" in page.rows[(0, 1)] and "2/4" in page.rows[(0, 0)]
+    assert "centre of 1" in page.rows[(0, 2)] and "4/4" in page.rows[(0, 2)]  # a recentred grasp names its source
+    assert "centre of 1" in result.output
 
 
 def test_the_first_table_names_the_studied_candidate_unless_it_is_the_best_grasp():

@@ -267,7 +267,7 @@ def test_trials_zero_disables_the_study(sdh_box):
                                                        "candidates": 5, "candidate_trials": 3,
                                                        "finalists": 2, "finalist_trials": 4,
                                                        "candidate_separation_deg": 15.0,
-                                                       "candidate_order": "objective"}}
+                                                       "candidate_order": "objective", "recenter": True}}
     records = [{"iteration": 1, "objective": 1.0, "quaternion": PALM_DOWN.tolist(), "status": "object_slipped",
                 "epsilon": 0.0}]
     assert _stage_here(config, records, sdh_box) is None
@@ -318,4 +318,4 @@ def test_robustness_config_defaults(config_file):
     assert load_config(config_file).resolved()["robustness"] == {
         "trials": 50, "position_noise": 0.005, "angle_noise_deg": 5.0, "friction_scale": 0.3,
         "candidates": 8, "candidate_trials": 10, "finalists": 2, "finalist_trials": 20,
-        "candidate_separation_deg": 10.0, "candidate_order": "clearance"}
+        "candidate_separation_deg": 10.0, "candidate_order": "clearance", "recenter": True}

@@ -19,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from quatgrasp.geometry.s3 import rotation_angle
+from quatgrasp.geometry.s3 import quat_multiply, rotation_angle
+from quatgrasp.geometry.so3 import rotation_vector_quaternions
 
 
 def objective_band(record: dict[str, Any]) -> tuple[str, bool, bool]:
@@ -98,3 +99,27 @@ def robustness_order(studies: Sequence[dict[str, Any]], epsilons: Sequence[float
 def recommend(studies: Sequence[dict[str, Any]], epsilons: Sequence[float]) -> int:
     """Index of the most robust candidate (the first of `robustness_order`)."""
     return robustness_order(studies, epsilons)[0]
+
+
+#: How far `window_centre` turns a grasp, as a share of the distance between the centres of its trials that
+#: held and of those that did not (chosen on the development split from 1, 1/2 and the held centre alone).
+WINDOW_STEP = 0.5
+
+
+def window_centre(quaternion: Sequence[float], rotation_vectors: np.ndarray, held: np.ndarray) -> np.ndarray | None:
+    """`quaternion` turned towards the middle of its window, as its perturbed trials saw it; None when every
+    trial held or none did.
+
+    The trials turned the grasp by `rotation_vectors` (n, 3), radians, object frame, applied on the left;
+    `held` (n,) says which stayed local successes. The turn is `WINDOW_STEP` times the mean rotation vector
+    of those that held minus that of those that did not: from where the grasp is lost towards where it
+    holds. With the window's edge a plane through the trials' ball, the two centres lie on either side of
+    it and half their distance is about how far inside the edge the grasp lands. A grasp in the middle of a
+    wide window, whose few losses lie all around it, barely moves.
+    """
+    held = np.asarray(held, dtype=bool)
+    if held.all() or not held.any():
+        return None
+    vectors = np.asarray(rotation_vectors, dtype=float)
+    turn = WINDOW_STEP * (vectors[held].mean(axis=0) - vectors[~held].mean(axis=0))
+    return quat_multiply(rotation_vector_quaternions(turn), np.asarray(quaternion, dtype=float))

@@ -81,13 +81,14 @@ def reported_volume(record: dict[str, Any]) -> float | None:
 
 def made_for(study: dict[str, Any], records: Sequence[dict[str, Any]], best: dict[str, Any]) -> bool:
     """Whether a robustness record was made for this search: each of its candidates is one of `records`, the
-    same iteration at the same orientation (a record without candidates, from before them, studied the
-    `best` grasp alone)."""
+    same iteration at the same orientation, a recentred one's source among them (a record without candidates,
+    from before them, studied the `best` grasp alone)."""
     candidates = study.get("candidates")
     if not candidates:
         return study.get("best_iteration") == best["iteration"]
     orientations = {record["iteration"]: record["quaternion"] for record in records}
-    return all(orientations.get(entry["iteration"]) == entry["quaternion"] for entry in candidates)
+    return all(orientations.get(entry["iteration"]) == entry["quaternion"] for entry in candidates
+               if "recentred_from" not in entry)
 
 
 def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequence[dict[str, Any]],

@@ -240,7 +240,7 @@ RANKING_SEED_OFFSET = 1_000_003
 FINALIST_SEED_OFFSET = 2 * RANKING_SEED_OFFSET
 #: The settings of the ranking, logged with a study so that a resumed run knows whether it still holds.
 RANKING_KEYS = ("candidates", "candidate_trials", "finalists", "finalist_trials", "candidate_separation_deg",
-                "candidate_order")
+                "candidate_order", "recenter")
 
 
 def robustness_settings(config: dict[str, Any]) -> dict[str, Any] | None:
@@ -250,9 +250,11 @@ def robustness_settings(config: dict[str, Any]) -> dict[str, Any] | None:
 
 
 def candidate_entry(record: dict[str, Any], ranking: dict[str, Any], finalist: bool) -> dict[str, Any]:
-    """A candidate as logged and summarised: which evaluation, its pose and score, its perturbed trials
-    (both rounds' for a finalist)."""
-    return {"iteration": record["iteration"], "quaternion": record["quaternion"],
+    """A candidate as logged and summarised: which evaluation (None for a recentred finalist, which the
+    search did not evaluate; `recentred_from` then names the candidate it was moved from), its pose and
+    score, its perturbed trials (both rounds' for a finalist)."""
+    moved = {"recentred_from": record["recentred_from"]} if "recentred_from" in record else {}
+    return {"iteration": record["iteration"], **moved, "quaternion": record["quaternion"],
             "objective": record["objective"], "epsilon": record["epsilon"], "volume": reported_volume(record),
             "status": record["status"],
             "best_grasp": {key: record.get(key) for key in GRASP_KEYS}, "trials": ranking["trials"],
@@ -263,7 +265,7 @@ def candidate_entry(record: dict[str, Any], ranking: dict[str, Any], finalist: b
 def _same_study(logged: dict[str, Any], seed: int, candidates: Sequence[dict[str, Any]],
                 settings: dict[str, Any]) -> bool:
     """Whether a logged robustness record was made for these candidates with these settings and seed."""
-    logged_candidates = logged.get("candidates") or []
+    logged_candidates = [c for c in logged.get("candidates") or [] if "recentred_from" not in c]
     return (logged.get("seed") == seed
             and [(c.get("iteration"), c.get("quaternion")) for c in logged_candidates]
             == [(c["iteration"], c["quaternion"]) for c in candidates]
@@ -324,17 +326,42 @@ def robustness_stage(config: dict[str, Any], rim_index: int, rim_point: np.ndarr
                 results[index] = join_parts([results[index], more])
             pooled = robustness_order([results[i].summary() for i in finalists], [epsilons[i] for i in finalists])
             recommended = finalists[pooled[0]]
+            if settings["recenter"]:
+                centre = yield from _window_centre_grasp(rim_point, candidates, recommended, results[recommended])
+                if centre is not None:
+                    recommended = len(candidates)
+                    candidates.append(centre)
         else:
             recommended = order[0]
     chosen = candidates[recommended]
+    source = candidates[chosen.get("recentred_from", recommended)]
     (study,) = yield from _perturbed(rim_point, [chosen["quaternion"]], settings["trials"], seed, noise)
-    # with one candidate there is nothing to rank: its figures are those of its study
-    rankings = [result.summary() for result in results] if results else [study.summary()]
+    # with one candidate there is nothing to rank, and a recentred grasp had no ranking trials: their
+    # figures are those of the study
+    rankings = [result.summary() for result in results] + [study.summary()] * (len(candidates) - len(results))
     return {"rim_index": rim_index, "rim_point": [float(value) for value in rim_point],
-            "best_iteration": chosen["iteration"], "quaternion": chosen["quaternion"], **study.to_dict(),
+            "best_iteration": source["iteration"], "quaternion": chosen["quaternion"], **study.to_dict(),
             "candidates": [candidate_entry(c, r, i in finalists) for i, (c, r) in enumerate(zip(candidates, rankings))],
             "recommended": recommended, "ranking": {key: settings[key] for key in RANKING_KEYS},
             "wall_time_s": time.perf_counter() - started}
+
+
+def _window_centre_grasp(rim_point: np.ndarray, candidates: Sequence[dict[str, Any]], index: int, result: Any
+                         ) -> Generator[list[Request], list[Any], dict[str, Any] | None]:
+    """Candidate `index` moved to the middle of its window as its perturbed trials (`result`) saw it
+    (`window_centre`), simulated once: its record when it lands in the candidates' band, else None (also
+    when every trial held or none did: there is nowhere to move)."""
+    from quatgrasp.analysis.candidates import objective_band, window_centre
+
+    held = np.array([status == "success" for status in result.statuses], dtype=bool) & result.rim_local
+    centre = window_centre(candidates[index]["quaternion"], result.rotation_vectors, held)
+    if centre is None:
+        return None
+    quaternion = [float(value) for value in centre]
+    (nominal,) = yield [GraspRequest(tuple(float(value) for value in rim_point), tuple(quaternion))]
+    if objective_band(nominal) != objective_band(candidates[0]):
+        return None
+    return {**nominal, "iteration": None, "recentred_from": index, "quaternion": quaternion}
 
 
 def _perturbed(rim_point: np.ndarray, quaternions: Sequence[Sequence[float]], trials: int, seed: int,

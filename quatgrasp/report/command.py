@@ -64,7 +64,7 @@ def summary_table(run: RunData) -> Table:
 def candidates_table(run: RunData) -> Table | None:
     """Every rim point's ranked candidates: evaluation, epsilon, success and local success under
     perturbation (hits/trials), the recommended one marked; None when the summary lists none."""
-    from quatgrasp.report.html import format_cell, is_recommended, rate_text, summary_candidates
+    from quatgrasp.report.html import evaluation_cell, format_cell, is_recommended, rate_text, summary_candidates
 
     rows = [row for row in run.summary["rim_points"] if summary_candidates(row)]
     if not rows:
@@ -79,7 +79,7 @@ def candidates_table(run: RunData) -> Table | None:
             entry = entry if isinstance(entry, dict) else {}
             status = entry.get("status") or "-"
             recommended = is_recommended(row, k)
-            table.add_row(str(row["rim_index"]), str(k), format_cell(entry.get("iteration")),
+            table.add_row(str(row["rim_index"]), str(k), evaluation_cell(entry),
                           f"[{STATUS_STYLES.get(status, 'default')}]{status}[/]", format_cell(entry.get("epsilon")),
                           rate_text(entry.get("success_rate"), entry.get("trials"), percent=False),
                           rate_text(entry.get("local_success_rate"), entry.get("trials"), percent=False),

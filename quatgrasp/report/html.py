@@ -225,6 +225,13 @@ def _turned_from_first(entry: Any, first: Any) -> str:
     return f"{np.degrees(float(angle)):.1f}"
 
 
+def evaluation_cell(entry: dict[str, Any]) -> str:
+    """A candidate's evaluation: its iteration, or for a recentred grasp the candidate it was moved from."""
+    if entry.get("recentred_from") is not None:
+        return f"centre of {entry['recentred_from']}"
+    return format_cell(entry.get("iteration"))
+
+
 def candidates_table(row: dict[str, Any]) -> str:
     """One rim point's ranked candidates: evaluation, score, how far from the best, and how each held under
     perturbation; the recommended row is marked (class "recommended" and a label)."""
@@ -233,7 +240,7 @@ def candidates_table(row: dict[str, Any]) -> str:
     for k, entry in enumerate(candidates):
         entry = entry if isinstance(entry, dict) else {}
         recommended = is_recommended(row, k)
-        cells = [str(k), format_cell(entry.get("iteration")), status_badge(entry.get("status")),
+        cells = [str(k), evaluation_cell(entry), status_badge(entry.get("status")),
                  format_cell(entry.get("objective")), format_cell(entry.get("epsilon")),
                  _turned_from_first(entry, candidates[0]),
                  rate_text(entry.get("success_rate"), entry.get("trials")),
