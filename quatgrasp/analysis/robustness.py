@@ -52,15 +52,24 @@ class RobustnessResult:
     friction_factors: np.ndarray  # (trials,)
 
     @property
+    def successes(self) -> np.ndarray:
+        """(trials,) bool: which trials' status is `success`."""
+        return np.array([status == "success" for status in self.statuses], dtype=bool)
+
+    @property
+    def local_successes(self) -> np.ndarray:
+        """(trials,) bool: which trials succeed with every contact local to the rim point."""
+        return self.successes & self.rim_local.astype(bool)
+
+    @property
     def success_rate(self) -> float:
         """Share of trials whose status is `success` (NaN without trials)."""
-        return self._share(np.array([status == "success" for status in self.statuses], dtype=bool))
+        return self._share(self.successes)
 
     @property
     def local_success_rate(self) -> float:
         """Share of trials that succeed with every contact local to the rim point (NaN without trials)."""
-        success = np.array([status == "success" for status in self.statuses], dtype=bool)
-        return self._share(success & self.rim_local.astype(bool))
+        return self._share(self.local_successes)
 
     @property
     def status_counts(self) -> dict[str, int]:

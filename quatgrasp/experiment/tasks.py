@@ -353,8 +353,7 @@ def _window_centre_grasp(rim_point: np.ndarray, candidates: Sequence[dict[str, A
     when every trial held or none did: there is nowhere to move)."""
     from quatgrasp.analysis.candidates import objective_band, window_centre
 
-    held = np.array([status == "success" for status in result.statuses], dtype=bool) & result.rim_local
-    centre = window_centre(candidates[index]["quaternion"], result.rotation_vectors, held)
+    centre = window_centre(candidates[index]["quaternion"], result.rotation_vectors, result.local_successes)
     if centre is None:
         return None
     quaternion = [float(value) for value in centre]
