@@ -48,8 +48,10 @@ def clearance_deg(records: Sequence[dict[str, Any]], members: Sequence[dict[str,
     if len(outside) == 0:
         return np.full(len(members), CLEARANCE_CAP_DEG)
     inside = np.array([member["quaternion"] for member in members], dtype=float)
-    nearest = rotation_angle(inside[:, None, :], outside[None, :, :]).min(axis=1)
-    return np.minimum(np.rad2deg(nearest), CLEARANCE_CAP_DEG)
+    # the nearest rotation has the largest |q . p|: one (members, outside) product finds it, and the angle
+    # is taken for that pair only, so memory stays one matrix however long the search
+    closest = outside[np.abs(inside @ outside.T).argmax(axis=1)]
+    return np.minimum(np.rad2deg(rotation_angle(inside, closest)), CLEARANCE_CAP_DEG)
 
 
 def select_candidates(records: Sequence[dict[str, Any]], count: int = 5, separation_deg: float = 15.0,

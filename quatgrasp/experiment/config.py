@@ -162,8 +162,8 @@ class RobustnessConfig(_Section):
     no second round) and the most robust finalist is recommended. With `recenter` (default), the recommended
     finalist is then turned towards the middle of its window as its trials saw it
     (`analysis.candidates.window_centre`); if that grasp, simulated once, lands in the same band, it is
-    recommended instead, as one more candidate. Then `trials` fresh perturbations study the recommended grasp (with `candidates: 1`, the
-    best grasp, unranked).
+    recommended instead, as one more candidate. Then `trials` fresh perturbations study the recommended
+    grasp (with `candidates: 1`, the best grasp, unranked).
     """
 
     trials: int = Field(50, ge=0)
