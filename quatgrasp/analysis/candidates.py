@@ -103,6 +103,13 @@ def recommend(studies: Sequence[dict[str, Any]], epsilons: Sequence[float]) -> i
     return robustness_order(studies, epsilons)[0]
 
 
+def searched_candidates(entries: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The candidate entries that are evaluations of the search, i.e. all but a recentred grasp (which names
+    its source in `recentred_from` and has no iteration): what says whether a logged stage belongs to a
+    search."""
+    return [entry for entry in entries if "recentred_from" not in entry]
+
+
 #: How far `window_centre` turns a grasp, as a share of the distance between the centres of its trials that
 #: held and of those that did not (chosen on the development split from 1, 1/2 and the held centre alone).
 WINDOW_STEP = 0.5

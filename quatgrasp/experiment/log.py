@@ -99,7 +99,8 @@ ROBUSTNESS_SCHEMA: dict[str, Any] = {
     "type": "object",
     "properties": {
         "rim_index": {"type": "integer", "minimum": 0},
-        "best_iteration": {"type": "integer", "minimum": 1, "description": "the evaluation perturbed (or the one a recentred grasp was moved from)"},
+        "best_iteration": {"type": "integer", "minimum": 1,
+                           "description": "the evaluation perturbed (or the one a recentred grasp was moved from)"},
         "quaternion": _QUATERNION,
         "trials": {"type": "integer", "minimum": 0},
         "success_rate": {"type": ["number", "null"]},

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from quatgrasp import RESULTS_VERSION, __version__
+from quatgrasp.analysis.candidates import searched_candidates
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import config_digest
 
@@ -87,8 +88,8 @@ def made_for(study: dict[str, Any], records: Sequence[dict[str, Any]], best: dic
     if not candidates:
         return study.get("best_iteration") == best["iteration"]
     orientations = {record["iteration"]: record["quaternion"] for record in records}
-    return all(orientations.get(entry["iteration"]) == entry["quaternion"] for entry in candidates
-               if "recentred_from" not in entry)
+    return all(orientations.get(entry["iteration"]) == entry["quaternion"]
+               for entry in searched_candidates(candidates))
 
 
 def summarize_rim_point(rim_index: int, point: Sequence[float], records: Sequence[dict[str, Any]],

@@ -265,7 +265,9 @@ def candidate_entry(record: dict[str, Any], ranking: dict[str, Any], finalist: b
 def _same_study(logged: dict[str, Any], seed: int, candidates: Sequence[dict[str, Any]],
                 settings: dict[str, Any]) -> bool:
     """Whether a logged robustness record was made for these candidates with these settings and seed."""
-    logged_candidates = [c for c in logged.get("candidates") or [] if "recentred_from" not in c]
+    from quatgrasp.analysis.candidates import searched_candidates
+
+    logged_candidates = searched_candidates(logged.get("candidates") or [])
     return (logged.get("seed") == seed
             and [(c.get("iteration"), c.get("quaternion")) for c in logged_candidates]
             == [(c["iteration"], c["quaternion"]) for c in candidates]
