@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from quatgrasp.analysis.candidates import (objective_band, robustness_order, searched_candidates, select_candidates,
+                                           window_centre)
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.summary import GRASP_KEYS, reported_volume
 from quatgrasp.geometry.s3 import to_hyperspherical
@@ -265,8 +267,6 @@ def candidate_entry(record: dict[str, Any], ranking: dict[str, Any], finalist: b
 def _same_study(logged: dict[str, Any], seed: int, candidates: Sequence[dict[str, Any]],
                 settings: dict[str, Any]) -> bool:
     """Whether a logged robustness record was made for these candidates with these settings and seed."""
-    from quatgrasp.analysis.candidates import searched_candidates
-
     logged_candidates = searched_candidates(logged.get("candidates") or [])
     return (logged.get("seed") == seed
             and [(c.get("iteration"), c.get("quaternion")) for c in logged_candidates]
@@ -301,7 +301,6 @@ def robustness_stage(config: dict[str, Any], rim_index: int, rim_point: np.ndarr
     candidates and settings is returned as it is (resume does not repeat it); every trial is seeded from
     the optimiser's seed, so a recomputed one is identical anyway.
     """
-    from quatgrasp.analysis.candidates import robustness_order, select_candidates
     from quatgrasp.analysis.robustness import join_parts
 
     settings = robustness_settings(config)
@@ -353,8 +352,6 @@ def _window_centre_grasp(rim_point: np.ndarray, candidates: Sequence[dict[str, A
     """Candidate `index` moved to the middle of its window as its perturbed trials (`result`) saw it
     (`window_centre`), simulated once: its record when it lands in the candidates' band, else None (also
     when every trial held or none did: there is nowhere to move)."""
-    from quatgrasp.analysis.candidates import objective_band, window_centre
-
     centre = window_centre(candidates[index]["quaternion"], result.rotation_vectors, result.local_successes)
     if centre is None:
         return None
