@@ -5,7 +5,7 @@ QG := $(VENV)/bin/quatgrasp
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: venv run test test-slow bench study clean
+.PHONY: venv run test test-slow bench study study-confirm clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -44,6 +44,14 @@ docs/study/best_known.json: | $(STAMP)
 study: $(STAMP) docs/study/best_known.json
 	$(QG) sweep configs/sweeps/heldout.yaml --out runs
 	$(QG) study runs/heldout --best-known docs/study/best_known.json --out docs/study
+
+## The second test split (configs/sweeps/confirm.yaml): the same, into docs/study/confirm/.
+docs/study/confirm/best_known.json: | $(STAMP)
+	$(QG) best-known configs/sweeps/confirm.yaml --grid 5000 --refine 300 --robust 20 --out $@
+
+study-confirm: $(STAMP) docs/study/confirm/best_known.json
+	$(QG) sweep configs/sweeps/confirm.yaml --out runs
+	$(QG) study runs/confirm --best-known docs/study/confirm/best_known.json --out docs/study/confirm
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis
