@@ -38,8 +38,11 @@ bench: $(STAMP)
 
 ## The study: the yardsticks of the test split (best-known grasps and R* per rim point, made once if missing),
 ## every method on the test split (resumable), then the criteria, tables and figures into docs/study/.
+# How every test split's yardsticks are made (the same for all, so their R* and best-known epsilon compare).
+BEST_KNOWN := --grid 5000 --refine 300 --robust 20
+
 docs/study/best_known.json: | $(STAMP)
-	$(QG) best-known configs/sweeps/heldout.yaml --grid 5000 --refine 300 --robust 20 --out $@
+	$(QG) best-known configs/sweeps/heldout.yaml $(BEST_KNOWN) --out $@
 
 study: $(STAMP) docs/study/best_known.json
 	$(QG) sweep configs/sweeps/heldout.yaml --out runs
@@ -47,7 +50,7 @@ study: $(STAMP) docs/study/best_known.json
 
 ## The second test split (configs/sweeps/confirm.yaml): the same, into docs/study/confirm/.
 docs/study/confirm/best_known.json: | $(STAMP)
-	$(QG) best-known configs/sweeps/confirm.yaml --grid 5000 --refine 300 --robust 20 --out $@
+	$(QG) best-known configs/sweeps/confirm.yaml $(BEST_KNOWN) --out $@
 
 study-confirm: $(STAMP) docs/study/confirm/best_known.json
 	$(QG) sweep configs/sweeps/confirm.yaml --out runs
