@@ -5,7 +5,7 @@ QG := $(VENV)/bin/quatgrasp
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: venv run test test-slow bench study study-confirm clean
+.PHONY: venv run test test-slow bench study study-confirm study-third clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -55,6 +55,14 @@ docs/study/confirm/best_known.json: | $(STAMP)
 study-confirm: $(STAMP) docs/study/confirm/best_known.json
 	$(QG) sweep configs/sweeps/confirm.yaml --out runs
 	$(QG) study runs/confirm --best-known docs/study/confirm/best_known.json --out docs/study/confirm
+
+## The third test split (configs/sweeps/third.yaml): the same, into docs/study/third/.
+docs/study/third/best_known.json: | $(STAMP)
+	$(QG) best-known configs/sweeps/third.yaml $(BEST_KNOWN) --out $@
+
+study-third: $(STAMP) docs/study/third/best_known.json
+	$(QG) sweep configs/sweeps/third.yaml --out runs
+	$(QG) study runs/third --best-known docs/study/third/best_known.json --out docs/study/third
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis
