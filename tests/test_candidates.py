@@ -277,3 +277,56 @@ def test_recenter_moves_the_recommended_finalist_into_its_window_and_recommends_
         assert entries[2]["epsilon"] == 0.4 and entries[2]["trials"] == 4  # its figures are the study's
     else:
         assert record["recommended"] == 0 and len(entries) == 2
+
+
+@pytest.mark.parametrize("lands_in_band", [True, False])
+def test_a_second_turn_moves_the_studied_grasp_by_its_study_and_studies_it_on_fresh_draws(lands_in_band):
+    from quatgrasp.experiment.config import RobustnessConfig
+    from quatgrasp.experiment.tasks import GraspRequest, RECENTER_SEED_OFFSET, TrialsRequest, robustness_stage
+
+    quaternions = [rotation_vector_quaternions(np.array([0.0, 0.0, a])) for a in np.deg2rad([0.0, 40.0])]
+    records = [grasp(i + 1, q, 3.6 - 0.01 * i) for i, q in enumerate(quaternions)]
+    settings = {**RobustnessConfig().model_dump(), "trials": 4, "candidates": 2, "candidate_trials": 10,
+                "finalists": 2, "finalist_trials": 10, "recenter": 2}
+    config = {"optimizer": {"seed": 3}, "robustness": settings}
+    stage = robustness_stage(config, 0, np.zeros(3), records)
+    first = stage.send(None)
+    second = stage.send([_one_sided(r, +1) for r in first])
+    (turn,) = stage.send([_one_sided(r, +1) if r.quaternion == tuple(records[0]["quaternion"])
+                          else _fabricated(r, 2, 2) for r in second])
+    nominal = {**{k: v for k, v in records[0].items() if k not in ("iteration", "quaternion")},
+               "epsilon": 0.4, "objective": 3.55, "volume": 0.001, "contacts": []}
+    (study,) = stage.send([nominal])  # the first turn lands in the band: its study, on the usual seed
+    assert isinstance(study, TrialsRequest) and study.seed == 3 and study.quaternion == turn.quaternion
+    (again,) = stage.send([_one_sided(study, +1)])  # half its trials held, on the +x side
+    assert isinstance(again, GraspRequest)
+    np.testing.assert_allclose(again.quaternion, _turned(np.asarray(turn.quaternion), 0, 2.0 * WINDOW_STEP),
+                               atol=1e-12)
+    second_nominal = [{**nominal, "status": "success" if lands_in_band else "object_slipped"}]
+    if lands_in_band:
+        (last,) = stage.send(second_nominal)
+        assert last.seed == 3 + RECENTER_SEED_OFFSET and last.quaternion == again.quaternion
+        record = _finish(stage, [_fabricated(last, 4, 4)])
+        assert record["recommended"] == 3 and record["seed"] == 3 + RECENTER_SEED_OFFSET
+        assert record["local_success_rate"] == 1.0
+    else:
+        record = _finish(stage, second_nominal)  # it fell out of the band: the first turn's study stands
+        assert record["recommended"] == 2 and record["seed"] == 3 and record["local_success_rate"] == 0.5
+    entries = record["candidates"]
+    assert record["best_iteration"] == 1 and record["quaternion"] == entries[record["recommended"]]["quaternion"]
+    assert entries[2]["recentred_from"] == 0 and entries[2]["local_success_rate"] == 0.5  # its own study
+    if lands_in_band:
+        assert len(entries) == 4 and entries[3]["recentred_from"] == 2 and entries[3]["iteration"] is None
+    else:
+        assert len(entries) == 3
+    resumed = robustness_stage(config, 0, np.zeros(3), records, logged=record)
+    assert _finish(resumed, None) is record  # a resume keeps the logged study, whichever turn it reports
+
+
+def _finish(stage, answers):
+    """Send the stage its last answers; the MCAP record it returns."""
+    try:
+        stage.send(answers)
+    except StopIteration as stop:
+        return stop.value
+    raise AssertionError("the stage asked for more")

@@ -303,6 +303,8 @@ def test_a_study_split_into_parts_is_the_whole_study(sdh_box):
     ("robustness.finalists=-1", "robustness.finalists: must be >= 0"),
     ("robustness.finalist_trials=0", "robustness.finalist_trials: must be >= 1"),
     ("robustness.candidate_separation_deg=-1", "robustness.candidate_separation_deg: must be >= 0"),
+    ("robustness.recenter=-1", "robustness.recenter: must be >= 0"),
+    ("robustness.recenter=1.5", "robustness.recenter: must be an integer"),
     ("robustness.candidate_order=widest", "robustness.candidate_order: must be one of 'objective' or 'clearance'"),
 ])
 def test_robustness_config_is_validated(config_file, override, message):
@@ -318,4 +320,11 @@ def test_robustness_config_defaults(config_file):
     assert load_config(config_file).resolved()["robustness"] == {
         "trials": 50, "position_noise": 0.005, "angle_noise_deg": 5.0, "friction_scale": 0.3,
         "candidates": 8, "candidate_trials": 10, "finalists": 2, "finalist_trials": 20,
-        "candidate_separation_deg": 10.0, "candidate_order": "clearance", "recenter": True}
+        "candidate_separation_deg": 10.0, "candidate_order": "clearance", "recenter": 2}
+
+
+@pytest.mark.parametrize(("value", "turns"), [("true", 1), ("false", 0), ("3", 3)])
+def test_recenter_counts_turns_and_reads_a_boolean_as_one_or_none(config_file, value, turns):
+    from quatgrasp.experiment.config import load_config
+
+    assert load_config(config_file, [f"robustness.recenter={value}"]).resolved()["robustness"]["recenter"] == turns

@@ -159,11 +159,13 @@ class RobustnessConfig(_Section):
     distinct grasps of the best band (at least `candidate_separation_deg` apart, chosen in
     `candidate_order`: by objective, or clearest of the band's edge first) are perturbed
     `candidate_trials` times each; the `finalists` most robust of them get `finalist_trials` more (0 or 1:
-    no second round) and the most robust finalist is recommended. With `recenter` (default), the recommended
+    no second round) and the most robust finalist is recommended. With `recenter` >= 1, the recommended
     finalist is then turned towards the middle of its window as its trials saw it
     (`analysis.candidates.window_centre`); if that grasp, simulated once, lands in the same band, it is
     recommended instead, as one more candidate. Then `trials` fresh perturbations study the recommended
-    grasp (with `candidates: 1`, the best grasp, unranked).
+    grasp (with `candidates: 1`, the best grasp, unranked). Each further turn (`recenter` 2 or more; the
+    default is 2) turns the studied grasp by what its study saw and, if it stays in the band, recommends it
+    and studies it on fresh draws; the first turn that does not move ends them. `true` / `false` mean 1 / 0.
     """
 
     trials: int = Field(50, ge=0)
@@ -173,7 +175,7 @@ class RobustnessConfig(_Section):
     finalist_trials: int = Field(20, ge=1)
     candidate_separation_deg: float = Field(10.0, ge=0, le=180, allow_inf_nan=False)
     candidate_order: Literal["objective", "clearance"] = "clearance"
-    recenter: bool = True
+    recenter: int = Field(2, ge=0, le=10)
     position_noise: float = Field(0.005, ge=0, allow_inf_nan=False)
     angle_noise_deg: float = Field(5.0, ge=0, le=180, allow_inf_nan=False)
     friction_scale: float = Field(0.3, ge=0, lt=1)

@@ -240,6 +240,9 @@ NOISE_KEYS = ("position_noise", "angle_noise_deg", "friction_scale")
 # so they cannot continue the first round's).
 RANKING_SEED_OFFSET = 1_000_003
 FINALIST_SEED_OFFSET = 2 * RANKING_SEED_OFFSET
+# A turn made from a study is studied afresh: turn k's study (k >= 2) uses seed + (k - 1) x this offset, so
+# the reported study never sees the draws that chose its grasp.
+RECENTER_SEED_OFFSET = 3 * RANKING_SEED_OFFSET
 #: The settings of the ranking, logged with a study so that a resumed run knows whether it still holds.
 RANKING_KEYS = ("candidates", "candidate_trials", "finalists", "finalist_trials", "candidate_separation_deg",
                 "candidate_order", "recenter")
@@ -268,7 +271,8 @@ def _same_study(logged: dict[str, Any], seed: int, candidates: Sequence[dict[str
                 settings: dict[str, Any]) -> bool:
     """Whether a logged robustness record was made for these candidates with these settings and seed."""
     logged_candidates = searched_candidates(logged.get("candidates") or [])
-    return (logged.get("seed") == seed
+    turn = (logged.get("seed", -1) - seed) // RECENTER_SEED_OFFSET  # which turn's study was reported
+    return ((logged.get("seed", -1) - seed) % RECENTER_SEED_OFFSET == 0 and 0 <= turn < max(1, settings["recenter"])
             and [(c.get("iteration"), c.get("quaternion")) for c in logged_candidates]
             == [(c["iteration"], c["quaternion"]) for c in candidates]
             and all(logged.get(key) == settings[key] for key in ("trials", *NOISE_KEYS))
@@ -295,9 +299,11 @@ def robustness_stage(config: dict[str, Any], rim_index: int, rim_point: np.ndarr
     The candidates are `robustness.candidates` distinct grasps of the best band in `candidate_order`
     (`quatgrasp.analysis.candidates`), each perturbed `candidate_trials` times; the `finalists` most robust
     get `finalist_trials` more (a second seed) and the recommended grasp is the most robust finalist over
-    both rounds. With one candidate there is nothing to rank and the study is of the best grasp. A
-    generator like `rim_search`: it yields the trials it needs (a round's at once, then the study's) and
-    returns the MCAP record (None when disabled or nothing was evaluated). A `logged` record of the same
+    both rounds, turned into its window (`recenter` turns: the first from its ranking trials, each further
+    one from the last study, studied again on fresh draws). With one candidate there is nothing to rank and
+    the study is of the best grasp. A generator like `rim_search`: it yields the trials it needs (a round's
+    at once, then each study's) and returns the MCAP record (None when disabled or nothing was evaluated),
+    whose study is the last one made. A `logged` record of the same
     candidates and settings is returned as it is (resume does not repeat it); every trial is seeded from
     the optimiser's seed, so a recomputed one is identical anyway.
     """
@@ -334,14 +340,27 @@ def robustness_stage(config: dict[str, Any], rim_index: int, rim_point: np.ndarr
                     candidates.append(centre)
         else:
             recommended = order[0]
+    (study,) = yield from _perturbed(rim_point, [candidates[recommended]["quaternion"]], settings["trials"], seed, noise)
+    studies = {recommended: study}
+    for turn in range(2, settings["recenter"] + 1 if finalists else 0):
+        centre = yield from _window_centre_grasp(rim_point, candidates, recommended, study)
+        if centre is None:
+            break
+        recommended = len(candidates)
+        candidates.append(centre)
+        (study,) = yield from _perturbed(rim_point, [centre["quaternion"]], settings["trials"],
+                                         seed + (turn - 1) * RECENTER_SEED_OFFSET, noise)
+        studies[recommended] = study
     chosen = candidates[recommended]
-    source = candidates[chosen.get("recentred_from", recommended)]
-    (study,) = yield from _perturbed(rim_point, [chosen["quaternion"]], settings["trials"], seed, noise)
+    source = recommended
+    while "recentred_from" in candidates[source]:
+        source = candidates[source]["recentred_from"]
     # with one candidate there is nothing to rank, and a recentred grasp had no ranking trials: their
-    # figures are those of the study
-    rankings = [result.summary() for result in results] + [study.summary()] * (len(candidates) - len(results))
+    # figures are those of their own study
+    rankings = [result.summary() for result in results] + [
+        studies.get(index, study).summary() for index in range(len(results), len(candidates))]
     return {"rim_index": rim_index, "rim_point": [float(value) for value in rim_point],
-            "best_iteration": source["iteration"], "quaternion": chosen["quaternion"], **study.to_dict(),
+            "best_iteration": candidates[source]["iteration"], "quaternion": chosen["quaternion"], **study.to_dict(),
             "candidates": [candidate_entry(c, r, i in finalists) for i, (c, r) in enumerate(zip(candidates, rankings))],
             "recommended": recommended, "ranking": {key: settings[key] for key in RANKING_KEYS},
             "wall_time_s": time.perf_counter() - started}
