@@ -231,7 +231,7 @@ def test_several_best_known_files_merge_to_the_best_entry_per_rim_point(tiny_stu
     assert merged[first]["best_objective"] == document["points"][0]["best_objective"] + 1.0
     assert merged[second]["best_objective"] == document["points"][1]["best_objective"]
     paths = write_study(sweep_dir, [tmp_path / "a.json", tmp_path / "b.json"], tmp_path / "docs")
-    assert "`a.json`, `b.json`" in paths[0].read_text()
+    assert f"`{tmp_path / 'a.json'}`, `{tmp_path / 'b.json'}`" in paths[0].read_text()
     moved = json.loads(json.dumps(document))
     moved["points"][0]["rim_point"] = [9.0, 9.0, 9.0]
     (tmp_path / "moved.json").write_text(json.dumps(moved))
@@ -448,3 +448,28 @@ def test_study_names_a_base_method_the_sweep_lacks(tiny_study, tmp_path: Path):
                     "--no-figure")
     assert result.exit_code == 2 and "--base: " in result.output and "no finished search of method soo" in result.output
     assert not (tmp_path / "docs").exists()
+
+
+def test_several_sweep_folders_pool_without_mixing_their_rim_points(tiny_study, tmp_path: Path):
+    import shutil
+
+    sweep_dir, best_known_path = tiny_study
+    again = tmp_path / "again"
+    shutil.copytree(sweep_dir, again)  # a second split with the same searches: every pair counted twice
+    alone = json.loads(write_study(sweep_dir, best_known_path, tmp_path / "one")[1].read_text())
+    pooled = json.loads(write_study([sweep_dir, again], [best_known_path, best_known_path],
+                                    tmp_path / "two")[1].read_text())
+    assert {search["object"] for search in pooled["searches"]} == {"tiny/tiny", "again/tiny"}
+    assert len(pooled["searches"]) == 2 * len(alone["searches"])
+    (mine,), (theirs,) = alone["paired"], pooled["paired"]
+    for key in ("local_success", "rim_grasp", "epsilon_share_full"):
+        if mine[key]["mean"] is not None:
+            assert theirs[key]["pairs"] == 2 * mine[key]["pairs"]
+            assert theirs[key]["clusters"] == 2 * mine[key]["clusters"]  # rim points of two splits stay apart
+            assert theirs[key]["mean"] == pytest.approx(mine[key]["mean"])
+    assert sorted(row["object"] for row in pooled["objects"]) == ["again/tiny", "tiny/tiny"]
+    assert {row["rim_index"] for row in pooled["yardsticks"]} == {row["rim_index"] for row in alone["yardsticks"]}
+    result = invoke("study", sweep_dir, again, "--best-known", best_known_path, "--out", tmp_path / "three",
+                    "--no-figure")
+    assert result.exit_code == 2 and "2 sweep folders need one best-known file each" in result.output
+    assert "Traceback" not in result.output and not (tmp_path / "three").exists()

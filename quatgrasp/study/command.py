@@ -39,10 +39,13 @@ def best_known_command(
 
 
 def study_command(
-    sweep_dir: Annotated[Path, typer.Argument(help="A sweep folder, e.g. runs/paper.")],
+    sweep_dirs: Annotated[list[Path], typer.Argument(
+        help="A sweep folder, e.g. runs/heldout; several (test splits) are pooled, each with its own "
+             "--best-known file.")],
     best_known: Annotated[Optional[list[Path]], typer.Option(
-        help="A file `quatgrasp best-known` wrote; repeat it to set each rim point's yardstick to the best "
-             "entry of several searches. Default: docs/study/best_known.json.")] = None,
+        help="A file `quatgrasp best-known` wrote. With one sweep folder, repeat it to set each rim point's "
+             "yardstick to the best entry of several searches; with several folders, give one per folder, in "
+             "their order. Default: docs/study/best_known.json.")] = None,
     out: Annotated[Path, typer.Option(help="Folder for comparison.md, comparison.json, best_so_far.png.")] = Path(
         "docs/study"),
     figure: Annotated[bool, typer.Option(help="Also render figure2.png: each object with its best grasps.")] = True,
@@ -53,13 +56,14 @@ def study_command(
 ) -> None:
     """Judge a sweep against the best-known yardsticks: the study's criteria, paired comparisons, tables, plots.
 
-    figure2.png shows each object with its best grasps, from the run of the sweep's lowest seed.
+    Several sweep folders are pooled (objects named `folder/object`, so no two splits' rim points mix).
+    figure2.png shows each object with its best grasps, from the run of the first sweep's lowest seed.
     """
     from quatgrasp.study.comparison import write_study
     from quatgrasp.study.figure import FIGURE_PNG, best_grasps_figure
 
-    for path in write_study(sweep_dir, best_known or [Path("docs/study/best_known.json")], out, base=base):
+    for path in write_study(sweep_dirs, best_known or [Path("docs/study/best_known.json")], out, base=base):
         print(path)
     if figure:
-        print(best_grasps_figure(sweep_dir, out / FIGURE_PNG, method=figure_method or base,
+        print(best_grasps_figure(sweep_dirs[0], out / FIGURE_PNG, method=figure_method or base,
                                  renderer=Renderer(renderer).value))

@@ -1,12 +1,19 @@
 """`quatgrasp study`'s files: a sweep folder and its best-known file -> comparison.md, comparison.json and
 best_so_far.png, holding the study's criteria with their verdicts, the protocol's tables
-(`quatgrasp.study.criteria`) and the search statistics per object and method (`quatgrasp.study.tables`)."""
+(`quatgrasp.study.criteria`) and the search statistics per object and method (`quatgrasp.study.tables`).
+
+Several sweep folders, each with its own best-known file, are pooled: every search keeps its own rim
+point's yardstick, and an object of folder `confirm` is named `confirm/mug`, so pairs, bootstrap clusters
+(rim points) and the per-object criterion never mix the rim points of two splits, while the paired
+comparisons and the shares are taken over all of them."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -17,44 +24,75 @@ from quatgrasp.errors import InputError  # noqa: E402
 from quatgrasp.sim.objective import RIM_GRASP_OBJECTIVE  # noqa: E402
 from quatgrasp.study.best_known import merge_best_known  # noqa: E402
 from quatgrasp.study.criteria import judgement, judgement_markdown  # noqa: E402
-from quatgrasp.study.tables import best_so_far_figure, comparison_rows, load_searches, markdown_table  # noqa: E402
+from quatgrasp.study.tables import (RimSearch, best_so_far_figure, comparison_rows, load_searches,  # noqa: E402
+                                    markdown_table)
 
 COMPARISON_MD, COMPARISON_JSON, BEST_SO_FAR_PNG = "comparison.md", "comparison.json", "best_so_far.png"
 #: The method the criteria judge; every other method of the sweep is its peer.
 BASE_METHOD = "bamsoo"
 
 
-def write_study(sweep_dir: Path, best_known_paths: Path | Sequence[Path], out_dir: Path,
-                base: str = BASE_METHOD) -> list[Path]:
-    """Write comparison.md, comparison.json and best_so_far.png for a sweep folder into `out_dir`.
+def pooled_searches(sweep_dirs: Sequence[Path], best_known_paths: Sequence[Path]
+                    ) -> tuple[list[RimSearch], dict[tuple[str, int], dict[str, Any]], int]:
+    """The searches of one or several sweep folders with their yardsticks, and how many were logged.
 
-    Only searches that spent their whole budget count. With several best-known files, each rim point's
-    yardstick is the best entry among them. The runs and every best-known file must share one results
-    version, and `base` must be one of the sweep's methods (InputError otherwise; nothing is written).
+    One folder takes every best-known file given (each rim point's yardstick is the best entry among them).
+    Several folders take one file each, in the same order, and their objects are named `folder/object`.
+    Only searches that spent their whole budget count. The runs and every best-known file must share one
+    results version (InputError otherwise, naming the folder or the file).
+    """
+    if len(sweep_dirs) > 1 and len(best_known_paths) != len(sweep_dirs):
+        raise InputError(f"--best-known: {len(sweep_dirs)} sweep folders need one best-known file each, in the "
+                         f"same order; got {len(best_known_paths)}")
+    pairs = [(sweep_dirs[0], list(best_known_paths))] if len(sweep_dirs) == 1 else [
+        (folder, [path]) for folder, path in zip(sweep_dirs, best_known_paths)]
+    searches, best_known, logged, versions = [], {}, 0, set()
+    for folder, paths in pairs:
+        found = load_searches(folder)
+        logged += len(found)
+        complete = [search for search in found if search.complete]
+        if not complete:
+            raise InputError(f"{folder}: no rim point of this sweep has finished its budget yet")
+        versions |= {search.results_version for search in complete}
+        if len(versions) > 1:
+            raise InputError(f"{folder}: the runs mix results versions {sorted(versions)}; compare runs of one "
+                             "version")
+        known = merge_best_known([Path(path) for path in paths], results_version=next(iter(versions)))
+        if len(pairs) > 1:
+            prefix = f"{Path(folder).name}/"
+            complete = [dataclasses.replace(search, object=prefix + search.object) for search in complete]
+            known = {(prefix + name, rim): {**entry, "object": prefix + name} for (name, rim), entry in known.items()}
+        searches += complete
+        best_known.update(known)
+    return searches, best_known, logged
+
+
+def write_study(sweep_dirs: Path | Sequence[Path], best_known_paths: Path | Sequence[Path], out_dir: Path,
+                base: str = BASE_METHOD) -> list[Path]:
+    """Write comparison.md, comparison.json and best_so_far.png for one or several sweep folders.
+
+    See `pooled_searches` for how folders and best-known files pair up. `base` must be one of the sweeps'
+    methods (InputError otherwise; nothing is written).
     """
     if isinstance(best_known_paths, (str, Path)):
         best_known_paths = [best_known_paths]
-    logged = load_searches(sweep_dir)
-    searches = [search for search in logged if search.complete]
-    if not searches:
-        raise InputError(f"{sweep_dir}: no rim point of this sweep has finished its budget yet")
-    versions = sorted({search.results_version for search in searches})
-    if len(versions) > 1:
-        raise InputError(f"{sweep_dir}: its runs mix results versions {versions}; compare runs of one version")
+    sweep_dirs = [Path(sweep_dirs)] if isinstance(sweep_dirs, (str, Path)) else [Path(d) for d in sweep_dirs]
+    searches, best_known, logged = pooled_searches(sweep_dirs, best_known_paths)
     methods = sorted({search.method for search in searches})
+    names = ", ".join(str(folder) for folder in sweep_dirs)
     if base not in methods:
-        raise InputError(f"--base: {sweep_dir} has no finished search of method {base} (it has {', '.join(methods)})")
-    best_known = merge_best_known([Path(path) for path in best_known_paths], results_version=versions[0])
+        raise InputError(f"--base: {names} has no finished search of method {base} (it has {', '.join(methods)})")
     per_object = comparison_rows(searches, best_known)
     overall = comparison_rows(searches, best_known, group_by="all")
     judged = judgement(searches, best_known, base)
     full = min(search.budget for search in searches)
     seeds = sorted({search.seed for search in searches})
     objects = sorted({search.object for search in searches})
-    header = (f"Sweep `{Path(sweep_dir).name}`: {len(searches)} finished searches (run x rim point; "
-              f"{len(logged) - len(searches)} unfinished left out) on {', '.join(objects)}; seeds {seeds}; "
+    header = (f"Sweep{'s' if len(sweep_dirs) > 1 else ''} {', '.join(f'`{folder.name}`' for folder in sweep_dirs)}: "
+              f"{len(searches)} finished searches (run x rim point; "
+              f"{logged - len(searches)} unfinished left out) on {', '.join(objects)}; seeds {seeds}; "
               f"methods {', '.join(methods)}. Yardsticks: the best per rim point of "
-              f"{', '.join(f'`{Path(path).name}`' for path in best_known_paths)}. Rim grasp = objective >= "
+              f"{', '.join(f'`{path}`' for path in best_known_paths)}. Rim grasp = objective >= "
               f"{RIM_GRASP_OBJECTIVE:g} (a local, undisturbed success). Local success: the recommended grasp's "
               "study under perturbation.\n\n")
     markdown = (header + judgement_markdown(judged, max(1, full // 2), full) + "\nSearch statistics, all objects:\n\n"
