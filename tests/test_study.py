@@ -473,3 +473,5 @@ def test_several_sweep_folders_pool_without_mixing_their_rim_points(tiny_study, 
                     "--no-figure")
     assert result.exit_code == 2 and "2 sweep folders need one best-known file each" in result.output
     assert "Traceback" not in result.output and not (tmp_path / "three").exists()
+    with pytest.raises(InputError, match="their names must differ"):
+        write_study([sweep_dir, sweep_dir], [best_known_path, best_known_path], tmp_path / "four")

@@ -271,8 +271,8 @@ def _same_study(logged: dict[str, Any], seed: int, candidates: Sequence[dict[str
                 settings: dict[str, Any]) -> bool:
     """Whether a logged robustness record was made for these candidates with these settings and seed."""
     logged_candidates = searched_candidates(logged.get("candidates") or [])
-    turn = (logged.get("seed", -1) - seed) // RECENTER_SEED_OFFSET  # which turn's study was reported
-    return ((logged.get("seed", -1) - seed) % RECENTER_SEED_OFFSET == 0 and 0 <= turn < max(1, settings["recenter"])
+    shift = logged.get("seed", -1) - seed  # 0, or a multiple of RECENTER_SEED_OFFSET for a later turn's study
+    return (shift % RECENTER_SEED_OFFSET == 0 and 0 <= shift // RECENTER_SEED_OFFSET < max(1, settings["recenter"])
             and [(c.get("iteration"), c.get("quaternion")) for c in logged_candidates]
             == [(c["iteration"], c["quaternion"]) for c in candidates]
             and all(logged.get(key) == settings[key] for key in ("trials", *NOISE_KEYS))

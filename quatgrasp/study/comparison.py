@@ -44,6 +44,10 @@ def pooled_searches(sweep_dirs: Sequence[Path], best_known_paths: Sequence[Path]
     if len(sweep_dirs) > 1 and len(best_known_paths) != len(sweep_dirs):
         raise InputError(f"--best-known: {len(sweep_dirs)} sweep folders need one best-known file each, in the "
                          f"same order; got {len(best_known_paths)}")
+    names = [Path(folder).name for folder in sweep_dirs]
+    if len(set(names)) < len(names):
+        raise InputError(f"sweep folders: pooled folders name their objects, so their names must differ; got "
+                         f"{', '.join(names)}")
     pairs = [(sweep_dirs[0], list(best_known_paths))] if len(sweep_dirs) == 1 else [
         (folder, [path]) for folder, path in zip(sweep_dirs, best_known_paths)]
     searches, best_known, logged, versions = [], {}, 0, set()
