@@ -5,7 +5,7 @@ QG := $(VENV)/bin/quatgrasp
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: venv run test test-slow bench study study-confirm study-third clean
+.PHONY: venv run test test-slow bench study study-confirm study-third study-pooled clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -63,6 +63,12 @@ docs/study/third/best_known.json: | $(STAMP)
 study-third: $(STAMP) docs/study/third/best_known.json
 	$(QG) sweep configs/sweeps/third.yaml --out runs
 	$(QG) study runs/third --best-known docs/study/third/best_known.json --out docs/study/third
+
+## The three test splits judged together (each with its own yardsticks), into docs/study/pooled/.
+study-pooled: $(STAMP) docs/study/best_known.json docs/study/confirm/best_known.json docs/study/third/best_known.json
+	$(QG) study runs/heldout runs/confirm runs/third --best-known docs/study/best_known.json \
+		--best-known docs/study/confirm/best_known.json --best-known docs/study/third/best_known.json \
+		--out docs/study/pooled --no-figure
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis
