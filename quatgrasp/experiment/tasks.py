@@ -271,8 +271,8 @@ def _same_study(logged: dict[str, Any], seed: int, candidates: Sequence[dict[str
                 settings: dict[str, Any]) -> bool:
     """Whether a logged robustness record was made for these candidates with these settings and seed."""
     logged_candidates = searched_candidates(logged.get("candidates") or [])
-    shift = logged.get("seed", -1) - seed  # 0, or a multiple of RECENTER_SEED_OFFSET for a later turn's study
-    return (shift % RECENTER_SEED_OFFSET == 0 and 0 <= shift // RECENTER_SEED_OFFSET < max(1, settings["recenter"])
+    study_seeds = {seed + turn * RECENTER_SEED_OFFSET for turn in range(max(1, settings["recenter"]))}  # any turn's
+    return (logged.get("seed") in study_seeds
             and [(c.get("iteration"), c.get("quaternion")) for c in logged_candidates]
             == [(c["iteration"], c["quaternion"]) for c in candidates]
             and all(logged.get(key) == settings[key] for key in ("trials", *NOISE_KEYS))
@@ -358,7 +358,7 @@ def robustness_stage(config: dict[str, Any], rim_index: int, rim_point: np.ndarr
     # with one candidate there is nothing to rank, and a recentred grasp had no ranking trials: their
     # figures are those of their own study
     rankings = [result.summary() for result in results] + [
-        studies.get(index, study).summary() for index in range(len(results), len(candidates))]
+        studies[index].summary() for index in range(len(results), len(candidates))]
     return {"rim_index": rim_index, "rim_point": [float(value) for value in rim_point],
             "best_iteration": candidates[source]["iteration"], "quaternion": chosen["quaternion"], **study.to_dict(),
             "candidates": [candidate_entry(c, r, i in finalists) for i, (c, r) in enumerate(zip(candidates, rankings))],
