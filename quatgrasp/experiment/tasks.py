@@ -303,9 +303,9 @@ def robustness_stage(config: dict[str, Any], rim_index: int, rim_point: np.ndarr
     one from the last study, studied again on fresh draws). With one candidate there is nothing to rank and
     the study is of the best grasp. A generator like `rim_search`: it yields the trials it needs (a round's
     at once, then each study's) and returns the MCAP record (None when disabled or nothing was evaluated),
-    whose study is the last one made. A `logged` record of the same
-    candidates and settings is returned as it is (resume does not repeat it); every trial is seeded from
-    the optimiser's seed, so a recomputed one is identical anyway.
+    whose study is the last one made. A `logged` record of the same candidates and settings is returned as
+    it is (resume does not repeat it); every trial is seeded from the optimiser's seed, so a recomputed one
+    is identical anyway.
     """
     from quatgrasp.analysis.robustness import join_parts
 
