@@ -48,10 +48,10 @@ def pooled_searches(sweep_dirs: Sequence[Path], best_known_paths: Sequence[Path]
     if len(set(names)) < len(names):
         raise InputError(f"sweep folders: pooled folders name their objects, so their names must differ; got "
                          f"{', '.join(names)}")
-    pairs = [(sweep_dirs[0], list(best_known_paths))] if len(sweep_dirs) == 1 else [
-        (folder, [path]) for folder, path in zip(sweep_dirs, best_known_paths)]
+    pooled = len(sweep_dirs) > 1
+    files = [[path] for path in best_known_paths] if pooled else [list(best_known_paths)]
     searches, best_known, logged, versions = [], {}, 0, set()
-    for folder, paths in pairs:
+    for folder, name, paths in zip(sweep_dirs, names, files):
         found = load_searches(folder)
         logged += len(found)
         complete = [search for search in found if search.complete]
@@ -62,8 +62,8 @@ def pooled_searches(sweep_dirs: Sequence[Path], best_known_paths: Sequence[Path]
             raise InputError(f"{folder}: the runs mix results versions {sorted(versions)}; compare runs of one "
                              "version")
         known = merge_best_known([Path(path) for path in paths], results_version=next(iter(versions)))
-        if len(pairs) > 1:
-            prefix = f"{Path(folder).name}/"
+        if pooled:
+            prefix = f"{name}/"
             complete = [dataclasses.replace(search, object=prefix + search.object) for search in complete]
             known = {(prefix + name, rim): {**entry, "object": prefix + name} for (name, rim), entry in known.items()}
         searches += complete
