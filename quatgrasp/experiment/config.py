@@ -165,7 +165,8 @@ class RobustnessConfig(_Section):
     recommended instead, as one more candidate. Then `trials` fresh perturbations study the recommended
     grasp (with `candidates: 1`, the best grasp, unranked). Each further turn (`recenter` 2 or more; the
     default is 2) turns the studied grasp by what its study saw and, if it stays in the band, recommends it
-    and studies it on fresh draws; the first turn that does not move ends them. `true` / `false` mean 1 / 0.
+    and studies it on fresh draws; the first of these further turns that does not move ends them (the first
+    turn not moving does not). `true` / `false` mean 1 / 0.
     """
 
     trials: int = Field(50, ge=0)
