@@ -21,12 +21,12 @@ from quatgrasp.study.best_known import (R_STAR_SEED, BestKnownTask, merge_best_k
                                         rim_grasp_candidates, robust_yardstick, run_best_known_task, targets_of,
                                         tasks_of)
 from quatgrasp.study.bootstrap import clustered_interval
-from quatgrasp.study.comparison import write_study
+from quatgrasp.study.comparison import pooled_searches, unpooled_object, write_study
 from quatgrasp.study.criteria import object_rows, score_search
 from quatgrasp.study.figure import best_grasps_figure
 from quatgrasp.geometry.so3 import covering_radius_bound, super_fibonacci_rotations
 from quatgrasp.study.grid import refine_locally
-from quatgrasp.study.tables import RimSearch, comparison_rows, load_searches, markdown_table
+from quatgrasp.study.tables import RimSearch, best_so_far_figure, comparison_rows, load_searches, markdown_table
 from quatgrasp.workers import Worker
 from tests.sweep_helpers import invoke, write_base_config, write_sweep
 
@@ -469,6 +469,11 @@ def test_several_sweep_folders_pool_without_mixing_their_rim_points(tiny_study, 
             assert theirs[key]["mean"] == pytest.approx(mine[key]["mean"])
     assert sorted(row["object"] for row in pooled["objects"]) == ["again/tiny", "tiny/tiny"]
     assert {row["rim_index"] for row in pooled["yardsticks"]} == {row["rim_index"] for row in alone["yardsticks"]}
+    searches, known, _ = pooled_searches([sweep_dir, again], [best_known_path, best_known_path])
+    figure = best_so_far_figure(searches, known, panel_of=unpooled_object)  # one panel per object, not per split
+    titles = [axis.get_title() for axis in figure.axes if axis.get_visible()]
+    assert titles == ["tiny", "all objects: gap to best known"]
+    assert {text.get_text() for text in figure.axes[0].get_legend().get_texts()} == {"bamsoo (8)", "random (8)"}
     result = invoke("study", sweep_dir, again, "--best-known", best_known_path, "--out", tmp_path / "three",
                     "--no-figure")
     assert result.exit_code == 2 and "2 sweep folders need one best-known file each" in result.output

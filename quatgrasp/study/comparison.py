@@ -71,6 +71,12 @@ def pooled_searches(sweep_dirs: Sequence[Path], best_known_paths: Sequence[Path]
     return searches, best_known, logged
 
 
+def unpooled_object(search: RimSearch) -> str:
+    """A search's object without the `folder/` that `pooled_searches` puts before a pooled one's, so that
+    the figure draws one panel per object across the splits (the tables keep the splits apart)."""
+    return search.object.split("/", 1)[-1]
+
+
 def write_study(sweep_dirs: Path | Sequence[Path], best_known_paths: Path | Sequence[Path], out_dir: Path,
                 base: str = BASE_METHOD) -> list[Path]:
     """Write comparison.md, comparison.json and best_so_far.png for one or several sweep folders.
@@ -107,7 +113,7 @@ def write_study(sweep_dirs: Path | Sequence[Path], best_known_paths: Path | Sequ
     paths[0].write_text(markdown, encoding="utf-8")
     paths[1].write_text(json.dumps({**judged, "overall": overall, "per_object": per_object}, indent=1) + "\n",
                         encoding="utf-8")
-    figure = best_so_far_figure(searches, best_known)
+    figure = best_so_far_figure(searches, best_known, panel_of=unpooled_object)
     figure.savefig(paths[2], dpi=80)
     plt.close(figure)
     return paths

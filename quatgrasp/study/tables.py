@@ -9,7 +9,8 @@ point and that did not yank the object off its place; *success* is any held lift
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import operator
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -183,14 +184,17 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
 
 
 def best_so_far_figure(searches: Sequence[RimSearch],
-                       best_known: dict[tuple[str, int], dict[str, Any]] | None = None) -> plt.Figure:
+                       best_known: dict[tuple[str, int], dict[str, Any]] | None = None,
+                       panel_of: Callable[[RimSearch], str] = operator.attrgetter("object")) -> plt.Figure:
     """Median best-so-far objective vs evaluations per method, one panel per object (complete searches).
 
-    With `best_known`, a last panel shows the median gap to the best known objective over every object
-    (log scale; a search that beat the yardstick counts as a gap of 1e-3, the floor of the axis).
+    `panel_of` names a search's panel (its object by default; a pooled study passes the object without
+    its folder, so that one panel gathers an object's searches from every split). With `best_known`, a
+    last panel shows the median gap to the best known objective over every object (log scale; a search
+    that beat the yardstick counts as a gap of 1e-3, the floor of the axis).
     """
     budget = min(search.budget for search in searches)
-    objects = sorted({search.object for search in searches})
+    objects = sorted({panel_of(search) for search in searches})
     methods = sorted({search.method for search in searches})
     panels = len(objects) + (best_known is not None)
     columns = min(3, panels)
@@ -200,7 +204,7 @@ def best_so_far_figure(searches: Sequence[RimSearch],
     for axis, object_name in zip(axes.flat, objects):
         for method in methods:
             curves = [search.best_so_far[:budget] for search in searches
-                      if search.object == object_name and search.method == method and search.complete]
+                      if panel_of(search) == object_name and search.method == method and search.complete]
             if curves:
                 axis.plot(evaluations, np.median(curves, axis=0), label=f"{method} ({len(curves)})", linewidth=1.2)
         axis.axhline(RIM_GRASP_OBJECTIVE, color="grey", linewidth=0.6, linestyle=":")
