@@ -5,7 +5,7 @@ QG := $(VENV)/bin/quatgrasp
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: venv run test test-slow bench study study-confirm study-third study-pooled clean
+.PHONY: venv run test test-slow bench study study-confirm study-third study-fourth study-pooled clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -63,6 +63,14 @@ docs/study/third/best_known.json: | $(STAMP)
 study-third: $(STAMP) docs/study/third/best_known.json
 	$(QG) sweep configs/sweeps/third.yaml --out runs
 	$(QG) study runs/third --best-known docs/study/third/best_known.json --out docs/study/third
+
+## A fourth test split, kept fresh for the next search change (its yardsticks are frozen; no run of it yet).
+docs/study/fourth/best_known.json: | $(STAMP)
+	$(QG) best-known configs/sweeps/fourth.yaml $(BEST_KNOWN) --out $@
+
+study-fourth: $(STAMP) docs/study/fourth/best_known.json
+	$(QG) sweep configs/sweeps/fourth.yaml --out runs
+	$(QG) study runs/fourth --best-known docs/study/fourth/best_known.json --out docs/study/fourth
 
 ## The three test splits judged together (each with its own yardsticks), into docs/study/pooled/.
 study-pooled: $(STAMP) docs/study/best_known.json docs/study/confirm/best_known.json docs/study/third/best_known.json
