@@ -602,6 +602,7 @@ def test_report_shows_every_candidate_and_marks_the_recommended_one(real_run: Pa
     page_text = (run / "report" / "index.html").read_text()
     assert "of candidate 2" in page_text and "of candidate 0" not in page_text
     assert len(re.findall(r" \d+/\d+\* ", result.stdout)) == 1  # rim 0 only: rim 1 recommends its best grasp
+    assert "centre of K:" not in result.stdout  # nothing was turned, so nothing to explain
 
 
 @pytest.mark.parametrize("candidates", [None, []], ids=["robustness-off", "none-listed"])
@@ -642,6 +643,8 @@ def test_candidates_are_tabled_when_the_grasps_cannot_be_rendered(complete_run: 
     assert "3/4" in page.rows[(0, 1)] and "2/4" in page.rows[(0, 0)]
     assert "centre of 1" in page.rows[(0, 2)] and "4/4" in page.rows[(0, 2)]  # a recentred grasp names its source
     assert "centre of 1" in result.output
+    # the turned grasp is recommended over candidate 1; the caption says why a turned study may look worse
+    assert "centre of K: candidate K turned" in result.output
 
 
 def test_the_first_table_names_the_studied_candidate_unless_it_is_the_best_grasp():

@@ -28,6 +28,10 @@ class Renderer(str, Enum):
 
 STATUS_STYLES = {"success": "green", "object_slipped": "yellow", "object_dropped": "dark_orange",
                  "collision_initially": "bright_black", "simulation_failure": "red"}
+#: Under the candidates table when a grasp was turned: why a turned grasp is recommended over a better-looking study.
+TURNED_CAPTION = ("centre of K: candidate K turned towards the side its trials held on, recommended while it stays a "
+                  "rim grasp; each study has fresh trials, so a turned grasp's can come out below K's by the draws "
+                  "alone (on common trials the turns gain on average; docs/search.md)")
 
 
 def summary_table(run: RunData) -> Table:
@@ -69,8 +73,11 @@ def candidates_table(run: RunData) -> Table | None:
     rows = [row for row in run.summary["rim_points"] if summary_candidates(row)]
     if not rows:
         return None
+    turned = any(isinstance(entry, dict) and entry.get("recentred_from") is not None
+                 for row in rows for entry in summary_candidates(row))
     table = Table(title="candidates (robust* above: the recommended one's study)",
                   title_justify="left",
+                  caption=TURNED_CAPTION if turned else None, caption_justify="left",
                   box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
     for column in ("rim", "cand", "iteration", "status", "epsilon", "success", "local", "pick"):
         table.add_column(column, justify="left" if column in ("status", "pick") else "right", no_wrap=True)

@@ -266,9 +266,13 @@ def _candidates_section(run: RunData, pictures: ReportPictures) -> str:
     apart = f" at least {float(separation):g}&deg; apart" if separation is not None else ""
     parts = [f"<h2>Candidates per rim point</h2><p>The best distinct grasps of each rim point's best objective "
              f"band{apart}, best first, each re-simulated under the perturbation above. <em>Local success</em>: "
-             f"the trial lifts the object with every contact still near the rim point. The recommended "
-             f"candidate stays a local success most often (ties: success, then epsilon); the success "
-             f"under perturbation in the first table is its own study, with fresh trials. "
+             f"the trial lifts the object with every contact still near the rim point. The candidate that "
+             f"stays a local success most often (ties: success, then epsilon) is recommended, or, where it was "
+             f"turned towards the side its trials held on and the turned grasp is still a rim grasp (a "
+             f"<em>centre of K</em> row), the turned grasp. The success under perturbation in the first table "
+             f"is the recommended grasp's own study, with fresh trials; a turned grasp's study can come out "
+             f"below the one of the grasp it was turned from by its draws alone (on common trials the turns "
+             f"gain on average). "
              f"<code>quatgrasp show RUN_DIR --rim I --candidate K</code> replays one.</p>"]
     for row in rows:
         rim_index = int(row["rim_index"])
