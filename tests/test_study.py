@@ -21,7 +21,7 @@ from quatgrasp.study.best_known import (R_STAR_SEED, BestKnownTask, merge_best_k
                                         rim_grasp_candidates, robust_yardstick, run_best_known_task, targets_of,
                                         tasks_of)
 from quatgrasp.study.bootstrap import clustered_interval
-from quatgrasp.study.comparison import pooled_searches, unpooled_object, write_study
+from quatgrasp.study.comparison import write_study
 from quatgrasp.study.criteria import object_rows, score_search
 from quatgrasp.study.figure import best_grasps_figure
 from quatgrasp.geometry.so3 import covering_radius_bound, super_fibonacci_rotations
@@ -450,13 +450,18 @@ def test_study_names_a_base_method_the_sweep_lacks(tiny_study, tmp_path: Path):
     assert not (tmp_path / "docs").exists()
 
 
-def test_several_sweep_folders_pool_without_mixing_their_rim_points(tiny_study, tmp_path: Path):
+def test_several_sweep_folders_pool_without_mixing_their_rim_points(tiny_study, tmp_path: Path, monkeypatch):
     import shutil
+
+    from quatgrasp.study import comparison
 
     sweep_dir, best_known_path = tiny_study
     again = tmp_path / "again"
     shutil.copytree(sweep_dir, again)  # a second split with the same searches: every pair counted twice
     alone = json.loads(write_study(sweep_dir, best_known_path, tmp_path / "one")[1].read_text())
+    figures = []
+    monkeypatch.setattr(comparison, "best_so_far_figure",
+                        lambda *args, **kwargs: figures.append(best_so_far_figure(*args, **kwargs)) or figures[-1])
     pooled = json.loads(write_study([sweep_dir, again], [best_known_path, best_known_path],
                                     tmp_path / "two")[1].read_text())
     assert {search["object"] for search in pooled["searches"]} == {"tiny/tiny", "again/tiny"}
@@ -469,8 +474,7 @@ def test_several_sweep_folders_pool_without_mixing_their_rim_points(tiny_study, 
             assert theirs[key]["mean"] == pytest.approx(mine[key]["mean"])
     assert sorted(row["object"] for row in pooled["objects"]) == ["again/tiny", "tiny/tiny"]
     assert {row["rim_index"] for row in pooled["yardsticks"]} == {row["rim_index"] for row in alone["yardsticks"]}
-    searches, known, _ = pooled_searches([sweep_dir, again], [best_known_path, best_known_path])
-    figure = best_so_far_figure(searches, known, panel_of=unpooled_object)  # one panel per object, not per split
+    (figure,) = figures  # the pooled figure draws one panel per object, not one per split
     titles = [axis.get_title() for axis in figure.axes if axis.get_visible()]
     assert titles == ["tiny", "all objects: gap to best known"]
     assert {text.get_text() for text in figure.axes[0].get_legend().get_texts()} == {"bamsoo (8)", "random (8)"}
