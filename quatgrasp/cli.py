@@ -58,6 +58,9 @@ app = typer.Typer(
 @app.callback()
 def main() -> None:
     """quatgrasp: find good grasp orientations at points near an object's rim, and say why they are good."""
+    from quatgrasp.interrupts import import_fragile_modules
+
+    import_fragile_modules()  # before any command imports them: a Ctrl-C in there would be lost
 
 
 # Commands register themselves below (one module each).

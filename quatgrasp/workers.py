@@ -27,12 +27,12 @@ import time
 import urllib.parse
 import uuid
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
 from dataclasses import dataclass
 from importlib import metadata
 from typing import Any, Protocol, TypeVar
 
 from quatgrasp.errors import InputError
+from quatgrasp.interrupts import interrupts_held
 
 #: How many times a unit may lose its worker before the caller gives up.
 MAX_WORKER_LOSSES = 3
@@ -140,6 +140,8 @@ def become_worker() -> None:
     nobody; the parent alone writes the logs, so nothing is lost by stopping it.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):  # started inside `interrupts_held`: blocked until now
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     if sys.platform.startswith("linux"):
         import ctypes
 
@@ -174,19 +176,6 @@ def _picklable(error: BaseException) -> BaseException:
         return error
     except Exception:  # noqa: BLE001 - any pickling failure
         return RuntimeError(f"{type(error).__name__}: {error}")
-
-
-@contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """Ignore Ctrl-C while worker processes are spawned, so they inherit the ignore from birth."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 @dataclass
@@ -229,7 +218,7 @@ class LocalExecutor(_Base):
 
     def _spawn(self) -> _Process:
         parent, child = self._context.Pipe()
-        with _sigint_ignored():
+        with interrupts_held():  # born with Ctrl-C blocked; the parent's arrives once it is started
             process = self._context.Process(target=_serve, args=(child, self._preload), daemon=True)
             process.start()
         child.close()

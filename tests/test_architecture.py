@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1] / "quatgrasp"
 
 #: From the bottom: a unit (a top-level module or a subpackage) may import units of lower layers only.
 LAYERS = (
-    ("__init__", "errors"),
+    ("__init__", "errors", "interrupts"),
     ("resources", "workers"),
     ("geometry", "quality"),
     ("optim", "objects"),

@@ -26,6 +26,7 @@ from typing import Any
 from quatgrasp.experiment.config import PATH_KEYS, config_digest
 from quatgrasp.experiment.run_state import RunSession
 from quatgrasp.experiment.tasks import Request, RimSearch, answer, build_simulator, rim_search
+from quatgrasp.interrupts import interrupts_kept
 from quatgrasp.resources import models_dir
 from quatgrasp.workers import Executor, Worker, cached
 
@@ -165,11 +166,13 @@ def execute(sessions: Sequence[RunSession], executor: Executor,
                 search = _Search(rim_search(task, simulator, unlogged.append), session, task.config, key, unlogged)
                 advance(search, None)
 
-    start_sessions()
-    for job, result in executor.results():
-        search, slot = units.pop(job)
-        search.answers[slot] = result
-        search.waiting -= 1
-        if search.waiting == 0:
-            advance(search, search.answers)
+    with interrupts_kept() as stop_if_interrupted:  # a Ctrl-C a library swallowed still stops the run here
         start_sessions()
+        for job, result in executor.results():
+            stop_if_interrupted()
+            search, slot = units.pop(job)
+            search.answers[slot] = result
+            search.waiting -= 1
+            if search.waiting == 0:
+                advance(search, search.answers)
+            start_sessions()
