@@ -60,7 +60,11 @@ def main() -> None:
     """quatgrasp: find good grasp orientations at points near an object's rim, and say why they are good."""
     from quatgrasp.interrupts import import_fragile_modules
 
-    import_fragile_modules()  # before any command imports them: a Ctrl-C in there would be lost
+    try:
+        import_fragile_modules()  # before any command imports them: a Ctrl-C in there would be lost
+    except KeyboardInterrupt:
+        typer.echo("interrupted before the command started: nothing was written", err=True)
+        raise typer.Exit(130) from None
 
 
 # Commands register themselves below (one module each).

@@ -57,3 +57,37 @@ def test_a_kept_ctrl_c_still_raises_at_once():
         with interrupts_kept():
             _ctrl_c()
             pytest.fail("the Ctrl-C did not stop the block")
+
+
+def test_a_ctrl_c_while_the_command_line_loads_exits_130_without_a_traceback(monkeypatch):
+    import builtins
+
+    from quatgrasp.__main__ import main
+
+    real_import = builtins.__import__
+
+    def interrupted(name, *args, **kwargs):
+        if name == "quatgrasp.cli":
+            raise KeyboardInterrupt
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", interrupted)
+    with pytest.raises(SystemExit) as exit_:
+        main()
+    assert exit_.value.code == 130
+
+
+def test_a_ctrl_c_in_the_fragile_imports_exits_130_before_the_command_runs(monkeypatch, tmp_path):
+    from typer.testing import CliRunner
+
+    from quatgrasp import interrupts
+    from quatgrasp.cli import app
+
+    def interrupted() -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(interrupts, "import_fragile_modules", interrupted)
+    result = CliRunner().invoke(app, ["run", "configs/example.yaml", "--out", str(tmp_path)])
+    assert result.exit_code == 130
+    assert "interrupted before the command started: nothing was written" in result.output
+    assert "Traceback" not in result.output and not any(tmp_path.iterdir())
