@@ -65,7 +65,7 @@ def pooled_searches(sweep_dirs: Sequence[Path], best_known_paths: Sequence[Path]
         if pooled:
             prefix = f"{name}/"
             complete = [dataclasses.replace(search, object=prefix + search.object) for search in complete]
-            known = {(prefix + name, rim): {**entry, "object": prefix + name} for (name, rim), entry in known.items()}
+            known = {(prefix + obj, rim): {**entry, "object": prefix + obj} for (obj, rim), entry in known.items()}
         searches += complete
         best_known.update(known)
     return searches, best_known, logged
