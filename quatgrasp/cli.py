@@ -58,6 +58,8 @@ app = typer.Typer(
 @app.callback()
 def main() -> None:
     """quatgrasp: find good grasp orientations at points near an object's rim, and say why they are good."""
+    if "--help" in sys.argv[1:]:
+        return  # a command's help needs no simulator: it is not worth the second these imports take
     from quatgrasp.interrupts import import_fragile_modules
 
     try:
