@@ -85,23 +85,33 @@ def test_the_model_is_deterministic_and_pure(model):
 @pytest.mark.parametrize("name", ["goblet_tall", "pan_medium", "mug"])
 def test_its_top_band_holds_rim_grasps_at_four_times_the_base_rate(name):
     """On a bundled object's own rim points, uniformly drawn free orientations: the share of rim grasps
-    among those the model puts in its top 5 % is at least 4x their share among all of them."""
-    from quatgrasp.experiment.config import load_config
-    from quatgrasp.geometry.s3 import random_quaternions
-    from quatgrasp.objects import rim_points_from_config
-    from quatgrasp.resources import configs_dir
+    among those the model puts in its top 5 % is at least 4x their share among all of them
+    (`quatgrasp bench --kinematic` measures the same)."""
+    from quatgrasp.bench.kinematic import measure_object
 
-    config = load_config(configs_dir() / f"{name}.yaml").resolved()
-    simulator = GraspSimulator.from_config(config)
-    model = simulator.kinematic_model()
-    rng = np.random.default_rng(7)
-    scores, rim = [], []
-    for point in rim_points_from_config(config["rim_points"], simulator.obj):
-        for q in random_quaternions(400, rng):
-            if simulator.precheck(point, q).free:
-                scores.append(model.evaluate(point, q).score)
-                rim.append(simulator.evaluate(point, q).objective >= 3.0)
-    scores, rim = np.array(scores), np.array(rim)
-    top = np.argsort(-scores, kind="stable")[: max(1, len(scores) // 20)]
-    assert rim.sum() >= 10, f"{name}: too few rim grasps ({rim.sum()}) to measure a rate"
-    assert rim[top].mean() >= 4.0 * rim.mean(), f"{name}: top 5 % {rim[top].mean():.3f} against {rim.mean():.3f}"
+    row = measure_object(name)
+    assert row["rim_grasps"] >= 10, f"{name}: too few rim grasps ({row['rim_grasps']}) to measure a rate"
+    assert row["top_ratio"] >= 4.0, f"{name}: top 5 % {row['top_rate']:.3f} against {row['base_rate']:.3f}"
+    assert row["auc"] > 0.6 and row["cost_ratio"] < 0.2  # loose: the figures themselves go in the docs
+
+
+def test_the_kinematic_bench_ranks_and_times_the_model(tmp_path):
+    """`quatgrasp bench --kinematic` on a few draws: its JSON holds the figures of every object asked for,
+    and an unknown object is an input error naming it."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from quatgrasp.bench.kinematic import auc
+    from quatgrasp.cli import app
+
+    assert auc(np.array([1.0, 2.0, 3.0]), np.array([False, False, True])) == 1.0
+    assert auc(np.array([1.0, 1.0]), np.array([True, False])) == 0.5 and np.isnan(auc(np.ones(2), np.ones(2, bool)))
+    result = CliRunner().invoke(app, ["bench", "--kinematic", "--objects", "goblet_tall", "--draws", "12",
+                                      "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    (row,) = json.loads((tmp_path / "kinematic.json").read_text())["objects"]
+    assert row["object"] == "goblet_tall" and 0 < row["free_orientations"] <= 5 * 12
+    assert 0.0 < row["cost_ratio"] < 1.0 and row["model_ms"] > 0
+    bad = CliRunner().invoke(app, ["bench", "--kinematic", "--objects", "teapot", "--out", str(tmp_path)])
+    assert bad.exit_code == 2 and "--objects: not bundled: teapot" in bad.output

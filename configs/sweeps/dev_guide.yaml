@@ -1,8 +1,8 @@
 # The kinematic guide on the development split: its settings against the unguided searches, per (object, rim
 # point, seed). The four development objects at the rim points of seed 1, optimiser seeds 0-2, budget 300,
-# the answer stage off (only the search is measured): 4 objects x 7 variants x 3 seeds = 84 runs, 420 searches.
+# the answer stage off (only the search is measured): 4 objects x 6 variants x 3 seeds = 72 runs, 360 searches.
 #   quatgrasp sweep configs/sweeps/dev_guide.yaml --out runs --jobs 2     # -> runs/dev_guide/
-#   quatgrasp study runs/dev_guide --windows                               # first rim grasp, windows, CPU
+#   quatgrasp study runs/dev_guide --no-yardsticks --base bamsoo --out runs/dev_guide/study
 name: dev_guide
 base:
   - ../goblet_tall.yaml
@@ -12,11 +12,10 @@ base:
 matrix:
   optimizer:
     - {label: bamsoo, method: bamsoo}
-    - {label: bamsoo-p3, method: bamsoo, guide_options.patience: 3}
     - {label: bamsoo-p15, method: bamsoo, guide_options.patience: 15}
+    - {label: bamsoo-p30, method: bamsoo, guide_options.patience: 30}
     - {label: bamsoo-a2, method: bamsoo, guide_options.accept_above: 2.0}
     - {label: bamsoo-unguided, method: bamsoo, guide: none}
-    - {label: random, method: random}
     - {label: random-unguided, method: random, guide: none}
   optimizer.seed: [0, 1, 2]
 set:

@@ -86,9 +86,18 @@ def bench_command(
     orientations: Annotated[int, typer.Option(
         "--orientations", min=1, help="Grasps per rim point of --physics.")] = 20,
     objects: Annotated[Optional[str], typer.Option(
-        "--objects", help="Comma-separated bundled objects of --physics.")] = None,
+        "--objects", help="Comma-separated bundled objects of --physics or --kinematic.")] = None,
+    kinematic: Annotated[bool, typer.Option(
+        "--kinematic", help="Judge the kinematic grasp model instead: its score against the simulated outcome "
+                            "of free uniform orientations at each object's rim points (goblet_tall, pan_medium, "
+                            "mug unless --objects); writes kinematic.json.")] = False,
+    draws: Annotated[int, typer.Option(
+        "--draws", min=1, help="Uniform orientations per rim point of --kinematic (--quick: 40).")] = 1200,
 ) -> None:
     """Run every optimiser on test functions over SO(3) with known maxima; print and save the table."""
+    if kinematic:
+        kinematic_command(out, _names(objects), 40 if quick else draws)
+        return
     if physics is not None:
         physics_command(physics, out, 2 if quick else orientations, _names(objects), 2 if quick else None)
         return
@@ -183,6 +192,30 @@ def overhead_bench(config: Path, out: Path, repeats: int) -> None:
     out.mkdir(parents=True, exist_ok=True)
     (out / "overhead.json").write_text(json.dumps(profile, indent=1))
     typer.echo(str(out / "overhead.json"))
+
+
+def kinematic_command(out: Path, objects: list[str] | None, draws: int) -> None:
+    """`quatgrasp bench --kinematic`: the kinematic model's ranking and cost per object, printed and saved."""
+    from quatgrasp.bench.kinematic import DEFAULT_OBJECTS, TOP_SHARE, kinematic_bench
+    from quatgrasp.objects import bundled_names
+    from quatgrasp.sim.bench import machine_info
+
+    chosen = objects or list(DEFAULT_OBJECTS)
+    unknown = sorted(set(chosen) - set(bundled_names()))
+    if unknown:
+        raise InputError(f"--objects: not bundled: {', '.join(unknown)} (known: {', '.join(bundled_names())})")
+    rows = kinematic_bench(chosen, draws)
+    machine = machine_info()
+    typer.echo(f"kinematic model against the simulator, {draws} uniform orientations per rim point, the free ones "
+               f"measured ({machine['cpus']} cpus, load {machine['load_average_1_5_15']}):")
+    for row in rows:
+        typer.echo(f"  {row['object']:12s} {row['free_orientations']:5d} free, rim grasps {row['base_rate']:6.1%}; "
+                   f"top {TOP_SHARE:.0%} {row['top_rate']:6.1%} ({row['top_ratio']:.1f}x); pinch band "
+                   f"{row['pinch_share']:5.1%} of them, {row['pinch_rate']:6.1%} rim grasps; AUC {row['auc']:.2f}; "
+                   f"{row['model_ms']:.2f} ms against {row['simulation_ms']:.1f} ms CPU ({row['cost_ratio']:.3f}x)")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "kinematic.json").write_text(json.dumps({"draws": draws, "machine": machine, "objects": rows}, indent=1))
+    typer.echo(str(out / "kinematic.json"))
 
 
 def grasp_bench(out: Path, orientations: int) -> None:
