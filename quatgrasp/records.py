@@ -579,7 +579,8 @@ class RimSummary(Record):
     screen_limit_reached: bool = field(default=False, metadata=doc(
         "the screen's limit of rejections ended the search"))
     kinematic_evaluations: int = field(default=0, metadata=doc("orientations the guide put to the kinematic model"))
-    first_success: int | None = field(default=None, metadata=doc("iteration of the first success"))
+    first_success: int | None = field(default=None, metadata=doc(
+        "simulated grasps up to and including the first success"))
     wall_time_s: float = field(default=0.0, metadata=doc("the rim point's wall time (s)"))
     best_grasp: GraspPose | None = field(default=None, metadata=doc("the best grasp's pose"))
     robustness: Study | None = field(default=None, metadata=doc("the recommended grasp's study, without trials"))

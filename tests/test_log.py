@@ -14,7 +14,7 @@ from quatgrasp.errors import InputError
 from quatgrasp.experiment.log import (CONFIG_METADATA, EVALUATION_TOPIC, POSE_TOPIC, EvaluationLog,
                                       read_evaluations)
 from quatgrasp.experiment.folders import RunFolder
-from quatgrasp.experiment.summary import summarize
+from quatgrasp.experiment.summary import summarize, summarize_rim_point
 from quatgrasp.records import CellRecord, ContactRecord, EvaluationRecord
 from tests.record_helpers import evaluation
 
@@ -146,6 +146,18 @@ def test_summary_picks_the_earliest_best_and_first_success(tmp_path: Path) -> No
     written = RunFolder(tmp_path).write_summary(summary)
     assert json.loads(written.read_text()) == summary.to_dict() and RunFolder(tmp_path).read_summary() == summary
 
+
+
+def test_first_success_counts_simulated_grasps_not_iterations() -> None:
+    """Iterations also number screened orientations and the guide's model answers (no evaluation record): the
+    success at iteration 7 is the third simulated grasp."""
+    screened = dict(status="collision_initially", penetration=0.002, screened=True)
+    records = [evaluation(iteration=1, **screened), evaluation(iteration=2, status="object_slipped", epsilon=-0.1),
+               evaluation(iteration=5, **screened), evaluation(iteration=6, status="object_dropped", epsilon=-0.2),
+               evaluation(iteration=7, epsilon=0.03), evaluation(iteration=8, epsilon=0.05)]  # 3, 4: the model's
+    row = summarize_rim_point(0, (0.0, 0.01, 0.1), records, 1.0, kinematic_evaluations=2)
+    assert (row.first_success, row.evaluations, row.screened, row.best_iteration) == (3, 4, 2, 8)
+    assert summarize_rim_point(0, None, records[:4], 1.0).first_success is None
 
 # ------------------------------------------------------------------ the Foxglove 3-D scene (log.scene)
 @pytest.fixture(scope="module")

@@ -139,6 +139,24 @@ def tiny_study(tmp_path_factory) -> tuple[Path, Path]:
     return folder / "out" / "tiny", folder / "best_known.json"
 
 
+
+def test_the_study_and_the_run_summaries_count_the_first_success_alike(tiny_study):
+    """Both count simulated grasps, so a search whose first success comes after screened or model-answered
+    iterations has the same number in comparison.md and in its run's summary.json."""
+    from quatgrasp.experiment.folders import SweepFolder
+
+    sweep_dir, _ = tiny_study
+    folders = {entry.name: entry.run for entry in SweepFolder(sweep_dir).read().runs}
+    behind = 0
+    for search in load_searches(sweep_dir):
+        counted = search.first(np.array(search.statuses) == "success")
+        assert folders[search.run].read_summary().rim(search.rim_index).first_success == counted
+        records, _ = folders[search.run].read_evaluations()
+        iteration = min((r.iteration for r in records if r.rim_index == search.rim_index and r.status == "success"),
+                        default=None)
+        behind += counted is not None and iteration > counted
+    assert behind, "some first success of the tiny sweep should come after iterations that were not simulated"
+
 def test_best_known_file_has_one_entry_per_rim_point_of_the_sweep(tiny_study):
     _, best_known_path = tiny_study
     document = json.loads(best_known_path.read_text())

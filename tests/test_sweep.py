@@ -15,11 +15,13 @@ from hypothesis import strategies as st
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import apply_overrides
 from quatgrasp.experiment.log import read_evaluations, read_kinematic, read_answers
+from quatgrasp.experiment.summary import summarize_rim_point
 from quatgrasp.report.sweep_plots import group_axes, success_curve
 from quatgrasp.report.sweep_rows import SweepRow
 from quatgrasp.experiment.folders import RunEntry
 from quatgrasp.sweep.results import verdict, write_junit
 from quatgrasp.sweep.spec import format_override, load_sweep
+from tests.record_helpers import evaluation
 from sweep_helpers import comparable_rows, invoke, kill_sweep_after_its_first_run, write_base_config, write_sweep
 
 SCALARS = st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=False, allow_infinity=False), st.booleans(),
@@ -185,6 +187,19 @@ def test_success_curve_and_groups_have_known_answers():
     assert group_axes(["base", "optimizer.method", "optimizer.seed", "object.mesh", "optimizer.budget"]) == [
         "optimizer.method", "optimizer.budget"]
 
+
+
+def test_a_method_that_succeeded_everywhere_reaches_100_percent_at_its_budget():
+    """The curve's axis counts simulated grasps: a success on the last of 4, logged at iteration 9 after
+    screened and model-answered orientations, is within the budget."""
+    screened = dict(status="collision_initially", penetration=0.002, screened=True)
+    records = [evaluation(iteration=1, **screened), *(evaluation(iteration=i, status="object_missed",
+                                                                 miss_distance=0.01) for i in (3, 5, 7)),
+               evaluation(iteration=8, **screened), evaluation(iteration=9, epsilon=0.04)]
+    rim = summarize_rim_point(0, None, records, 1.0, kinematic_evaluations=3)
+    rows = [dataclasses.replace(row, evaluations=rim.evaluations, first_success=rim.first_success)
+            for row in _rows([0.04, 0.04])]
+    assert success_curve(rows, rim.evaluations).tolist() == [0.0, 0.0, 0.0, 1.0]
 
 def test_worker_finds_bundled_meshes_under_its_own_install(tmp_path: Path):
     from quatgrasp.resources import models_dir

@@ -68,10 +68,12 @@ def made_for(answer: AnswerRecord, records: Sequence[EvaluationRecord]) -> bool:
 def summarize_rim_point(rim_index: int, point: Sequence[float] | None, records: Sequence[EvaluationRecord],
                         wall_time_s: float, answer: AnswerRecord | None = None, budget: int | None = None,
                         kinematic_evaluations: int = 0) -> RimSummary:
-    """The summary of one rim point's evaluations: best (earliest on ties), first success, simulated and
-    screened counts (and whether the screen limit ended the search), how many orientations the guide put
-    to the kinematic grasp model, and its answer: the raced candidates (without their trials), the
-    recommended one and its study (none when the stage is off, not yet run, or made for another search)."""
+    """The summary of one rim point's evaluations: best (earliest on ties), the simulated grasps it took to
+    reach the first success (what the budget counts; iterations also number screened and model-answered
+    orientations), simulated and screened counts (and whether the screen limit ended the search), how many
+    orientations the guide put to the kinematic grasp model, and its answer: the raced candidates (without
+    their trials), the recommended one and its study (none when the stage is off, not yet run, or made for
+    another search)."""
     from quatgrasp.optim import SCREENED_PER_BUDGET
 
     ordered = sorted(records, key=lambda record: record.iteration)
@@ -79,7 +81,8 @@ def summarize_rim_point(rim_index: int, point: Sequence[float] | None, records: 
     best = best_record(ordered)
     if answer is not None and (best is None or not made_for(answer, ordered)):
         answer = None
-    first_success = next((record.iteration for record in ordered if record.status == "success"), None)
+    simulated = (record for record in ordered if not record.screened)
+    first_success = next((count for count, record in enumerate(simulated, 1) if record.status == "success"), None)
     return RimSummary(
         rim_index=rim_index, point=tuple(float(value) for value in point) if point else None,
         best_quaternion=best.quaternion if best else None, best_objective=best.objective if best else None,

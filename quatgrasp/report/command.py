@@ -37,7 +37,7 @@ TURNED_CAPTION = ("centre of K: candidate K turned towards the side its trials h
 def summary_table(run: RunData) -> Table:
     """Rim point, status of its best evaluation, best epsilon, evaluations to first success, wall time.
 
-    "1st success" is the 1-based iteration of the first successful evaluation, "-" when none succeeded;
+    "1st success" is how many simulated grasps it took to the first success, "-" when none succeeded;
     "robust" is how many perturbed re-simulations of the recommended grasp succeeded ("-": no study),
     marked "*" where that is a candidate other than the best grasp.
     """

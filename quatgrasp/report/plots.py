@@ -44,8 +44,8 @@ def rim_label(run: RunData, rim_index: int) -> str:
 
 
 def _label_progress_axes(axes, ylabel: str, title: str) -> None:
-    """Labels, grid and legend of a per-rim-point curve against the evaluation number."""
-    axes.set_xlabel("evaluation (per rim point)")
+    """Labels, grid and legend of a per-rim-point curve against the iteration."""
+    axes.set_xlabel("iteration (per rim point)")
     axes.set_ylabel(ylabel)
     axes.set_title(title)
     axes.grid(alpha=0.3)
@@ -54,7 +54,7 @@ def _label_progress_axes(axes, ylabel: str, title: str) -> None:
 
 
 def convergence_plot(run: RunData) -> bytes:
-    """Best objective found so far against the evaluation number, one line per rim point."""
+    """Best objective found so far against the iteration, one line per rim point."""
     figure = Figure(figsize=(7.5, 4.2))
     axes = figure.add_subplot()
     for rim_index in run.rim_indices:
@@ -64,9 +64,8 @@ def convergence_plot(run: RunData) -> bytes:
         iterations = np.array([r.iteration for r in rows])
         best_so_far = np.maximum.accumulate(np.array([r.objective for r in rows]))
         (line,) = axes.step(iterations, best_so_far, where="post", label=rim_label(run, rim_index))
-        first = run.rim_summary(rim_index).first_success
-        if first is not None:
-            at = int(np.searchsorted(iterations, first))
+        at = next((index for index, record in enumerate(rows) if record.status == "success"), None)
+        if at is not None:
             axes.plot(iterations[at], best_so_far[at], "o", color=line.get_color(), markersize=5)
     _label_progress_axes(axes, "best objective so far", "Convergence (dot: first successful grasp)")
     return figure_png(figure)
@@ -87,7 +86,7 @@ def best_so_far_epsilon(records: list[EvaluationRecord]) -> np.ndarray:
 
 
 def epsilon_plot(run: RunData) -> bytes:
-    """The epsilon of the best grasp so far against the evaluation number, one line per rim point.
+    """The epsilon of the best grasp so far against the iteration, one line per rim point.
 
     The objective bands its values (a successful grasp on the rim scores above every other outcome), so
     the convergence curve is nearly flat inside the band; this plot shows the grasp quality gained there.

@@ -41,7 +41,8 @@ def group_rows(rows: Sequence[SweepRow], axes: Sequence[str]) -> dict[str, list[
 
 
 def success_curve(rows: Sequence[SweepRow], max_evaluations: int) -> np.ndarray:
-    """Share of the rows' rim points with a first success at or before n evaluations, n = 1..max."""
+    """Share of the rows' rim points with a first success within n evaluations (simulated grasps, as
+    `first_success` counts them), n = 1..max."""
     firsts = np.array([row.first_success for row in rows if row.first_success is not None], dtype=float)
     steps = np.arange(1, max_evaluations + 1)
     if not rows:

@@ -71,7 +71,8 @@ class RimSearch:
         return int(np.argmax(self.objectives))
 
     def first(self, found: np.ndarray) -> int | None:
-        """The 1-based iteration of the first True in `found`, or None."""
+        """How many simulated grasps it took to the first True in `found` (1-based), or None; the run
+        summaries' `first_success` counts the same way."""
         hits = np.flatnonzero(found)
         return int(hits[0]) + 1 if hits.size else None
 
