@@ -97,6 +97,50 @@ def test_bad_choices_are_one_error_line_and_exit_2(real_run: Path, tmp_path: Pat
     assert not (tmp_path / "never.png").exists()
 
 
+@pytest.fixture
+def gapped_run(tmp_path: Path) -> Path:
+    """A logged search of 5 iterations: 1 and 5 simulated, 2 screened, 3 and 4 answered by the kinematic
+    model (logged on its own topic, not as evaluations)."""
+    from quatgrasp.experiment.log import EvaluationLog
+    from quatgrasp.records import KinematicRecord
+
+    run = tmp_path / "gapped"
+    run.mkdir()
+    config = {"name": "gapped", "rim_points": {"count": 1}, "optimizer": {"method": "bamsoo", "budget": 4}}
+    (run / "config.yaml").write_text(yaml.safe_dump(config))
+    with EvaluationLog(run / "evaluations.mcap", config) as log:
+        log.write(evaluation(iteration=1, status="object_missed", miss_distance=0.01))
+        log.write(evaluation(iteration=2, status="collision_initially", penetration=0.002, screened=True))
+        for iteration in (3, 4):
+            log.write_kinematic(KinematicRecord(rim_index=0, iteration=iteration, quaternion=(1.0, 0.0, 0.0, 0.0),
+                                                score=1.2, band="touch", fingers=1, rim_local=False, simulated=False))
+        log.write(evaluation(iteration=5, epsilon=0.03))
+    return run
+
+
+@pytest.mark.parametrize(("iteration", "says"), [
+    (3, "iteration 3 of rim point 0 is an orientation the kinematic model answered, not simulated"),
+    (0, "rim point 0 has no evaluation at iteration 0"),
+    (99, "rim point 0 has no evaluation at iteration 99"),
+])
+def test_an_iteration_without_an_evaluation_names_the_logged_ones(gapped_run: Path, iteration: int,
+                                                                   says: str) -> None:
+    result = show(str(gapped_run), "--iteration", str(iteration))
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: --iteration {iteration}: {says}; ")
+    assert "its 3 logged evaluations are at iterations 1-2, 5" in lines[0] and "not simulated" in lines[0]
+
+
+def test_iteration_ranges_stay_one_short_line_around_the_asked_iteration() -> None:
+    from quatgrasp.report.show import iteration_ranges
+
+    assert iteration_ranges([1, 2, 3, 7, 9, 10], near=5) == "1-3, 7, 9-10"
+    odd = list(range(1, 200, 2))  # 100 ranges of one iteration
+    assert iteration_ranges(odd, near=101, shown=4) == "1, ..., 97, 99, 101, 103, ..., 199"
+    assert iteration_ranges(odd, near=0, shown=4) == "1, 3, 5, 7, ..., 199"
+    assert iteration_ranges(odd, near=500, shown=4) == "1, ..., 193, 195, 197, 199"
+
 @pytest.mark.parametrize("kind", ["missing", "file", "empty"])
 def test_bad_folders_are_one_error_line_and_exit_2(tmp_path: Path, kind: str) -> None:
     target = tmp_path / "target"

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
@@ -19,6 +20,8 @@ from typing import Annotated, Any
 import typer
 
 from quatgrasp.errors import InputError
+from quatgrasp.experiment.folders import RunFolder
+from quatgrasp.experiment.log import read_kinematic
 from quatgrasp.records import EvaluationRecord
 from quatgrasp.report.data import RunData, load_run
 
@@ -48,6 +51,46 @@ def _rim_range(run: RunData) -> str:
     indices = run.rim_indices
     return f"{indices[0]}-{indices[-1]}" if indices == list(range(indices[0], indices[-1] + 1)) else \
         ", ".join(map(str, indices))
+
+
+def iteration_ranges(iterations: Sequence[int], near: int, shown: int = 8) -> str:
+    """Sorted iterations as ranges, e.g. '1-3, 7, 9-12'. Past `shown` ranges only the `shown` nearest to
+    `near` are listed, with the first and the last, and '...' for the others: one line even for a long search."""
+    spans: list[list[int]] = []
+    for value in iterations:
+        if spans and value == spans[-1][1] + 1:
+            spans[-1][1] = value
+        else:
+            spans.append([value, value])
+    keep = set(range(len(spans)))
+    if len(spans) > shown:
+        nearest = min(range(len(spans)), key=lambda index: max(spans[index][0] - near, near - spans[index][1], 0))
+        start = max(0, min(nearest - shown // 2, len(spans) - shown))
+        keep = {0, *range(start, start + shown), len(spans) - 1}
+    parts = []
+    for index in sorted(keep):
+        if parts and index - 1 not in keep:
+            parts.append("...")
+        low, high = spans[index]
+        parts.append(str(low) if low == high else f"{low}-{high}")
+    return ", ".join(parts)
+
+
+def _missing_iteration(run: RunData, rim: int, iteration: int, records: Sequence[EvaluationRecord]) -> InputError:
+    """The error for an iteration the rim point has no evaluation of: what it is instead (a kinematic-model
+    answer, which is not simulated and not logged as an evaluation), and which iterations are logged."""
+    modelled = {record.iteration for record in read_kinematic(RunFolder(run.run_dir).log_file)
+                if record.rim_index == rim and not record.simulated}
+    logged = sorted(record.iteration for record in records)
+    if iteration in modelled:
+        what = f"iteration {iteration} of rim point {rim} is an orientation the kinematic model answered, not simulated"
+        note = ""
+    else:
+        what = f"rim point {rim} has no evaluation at iteration {iteration}"
+        note = "; the iterations between them are orientations the kinematic model answered, not simulated" \
+            if modelled else ""
+    return InputError(f"--iteration {iteration}: {what}; its {len(logged)} logged evaluations are at iterations "
+                      f"{iteration_ranges(logged, iteration)}{note}")
 
 
 def select_evaluation(run: RunData, rim: int, iteration: int | None = None,
@@ -83,9 +126,7 @@ def select_evaluation(run: RunData, rim: int, iteration: int | None = None,
     for record in records:
         if record.iteration == iteration:
             return Selection(rim, record, record.quaternion, f"it{iteration}", f"rim point {rim}, iteration {iteration}")
-    logged = sorted(r.iteration for r in records)
-    raise InputError(f"--iteration {iteration}: rim point {rim} has iterations {logged[0]}-{logged[-1]} logged "
-                     f"({len(logged)} evaluations)")
+    raise _missing_iteration(run, rim, iteration, records)
 
 
 def has_display() -> bool:
@@ -114,8 +155,8 @@ def _open_viewer(scene: Any, view: Any) -> None:
 def show_command(
     run_dir: Annotated[Path, typer.Argument(help="A run folder written by `quatgrasp run`.")],
     rim: Annotated[int, typer.Option(help="The rim point (its index, as in the report).")] = 0,
-    iteration: Annotated[int | None, typer.Option(help="Replay this evaluation (1-based, per rim point) "
-                                                        "instead of the best.")] = None,
+    iteration: Annotated[int | None, typer.Option(help="Replay the evaluation logged at this iteration (per rim "
+                                                        "point) instead of the best.")] = None,
     candidate: Annotated[int | None, typer.Option(help="Replay this ranked candidate (0-based) of summary.json "
                                                         "instead of the best.")] = None,
     stage: Annotated[Stage, typer.Option(help="Where in the episode to stop.")] = Stage.closed,
