@@ -171,7 +171,7 @@ def test_junit_has_one_case_per_run_with_failures_and_errors(tmp_path: Path):
     rows = _rows([0.1, 0.2, 0.1, -0.3]) + _rows([0.4, 0.5], complete=False)
     rows[4:] = [dataclasses.replace(row, run="r2") for row in rows[4:]]
     runs = [RunEntry(f"r{index}", {"optimizer.seed": index}, tmp_path / f"r{index}") for index in range(3)]
-    root = ElementTree.parse(write_junit(tmp_path / "junit.xml", "s", runs, rows, fail_under=0.0)).getroot()
+    root = ElementTree.parse(write_junit(tmp_path / "junit.xml", "s", runs, rows, verdict(rows, 0.0))).getroot()
     cases = root.findall("./testsuite/testcase")
     assert [case.get("name") for case in cases] == ["r0", "r1", "r2"]
     assert [case.find("failure") is not None for case in cases] == [False, True, False]
@@ -188,6 +188,23 @@ def test_success_curve_and_groups_have_known_answers():
         "optimizer.method", "optimizer.budget"]
 
 
+
+def test_junit_agrees_with_a_verdict_that_allows_a_share_below(tmp_path: Path):
+    """1 of 4 rim points below 0 passes with --fail-share 0.25: no failed test case, the rim point named in
+    the run's output; without the share it fails, and so does that run's test case."""
+    rows = _rows([0.1, 0.2, 0.1, -0.3])
+    runs = [RunEntry(f"r{index}", {}, tmp_path / f"r{index}") for index in range(2)]
+    passed = verdict(rows, 0.0, 0.25)
+    root = ElementTree.parse(write_junit(tmp_path / "junit.xml", "s", runs, rows, passed)).getroot()
+    assert not passed.failed and root.get("failures") == "0" and not root.findall(".//failure")
+    output = [case.find("system-out").text for case in root.findall(".//testcase")]
+    assert "below" not in output[0] and "1 of 2 rim points have best epsilon below 0 (rim 1)" in output[1]
+    assert passed.message in output[1]
+    failed = verdict(rows, 0.0, 0.0)
+    root = ElementTree.parse(write_junit(tmp_path / "junit.xml", "s", runs, rows, failed)).getroot()
+    assert failed.failed and root.get("failures") == "1" and "rim 1" in root.find(".//failure").text
+    unjudged = ElementTree.parse(write_junit(tmp_path / "junit.xml", "s", runs, rows, verdict(rows, None))).getroot()
+    assert unjudged.get("failures") == "0" and "below" not in ElementTree.tostring(unjudged, encoding="unicode")
 
 def test_a_method_that_succeeded_everywhere_reaches_100_percent_at_its_budget():
     """The curve's axis counts simulated grasps: a success on the last of 4, logged at iteration 9 after
@@ -260,6 +277,20 @@ def test_local_sweep_writes_run_folders_summary_junit_and_skips_finished_runs(tm
     assert listed.exit_code == 0 and listed.stdout.count("\tfinished") == 2
     passing = invoke("sweep", sweep, "--out", tmp_path / "out", "--fail-under", "-1000")
     assert passing.exit_code == 0 and "PASS" in passing.output
+    # below the best, within the allowed share: the verdict passes, and so does every JUnit test case
+    below_runs = {row["run"] for row in document["rows"] if row["best_epsilon"] < best}
+    assert below_runs, "the tiny sweep's rim points should not all tie"
+    allowed = invoke("sweep", sweep, "--out", tmp_path / "out", "--fail-under", best, "--fail-share", "0.75")
+    assert allowed.exit_code == 0 and "PASS" in allowed.output
+    cases = ElementTree.parse(sweep_dir / "junit.xml").getroot().findall(".//testcase")
+    assert not [case for case in cases if case.find("failure") is not None]
+    assert {case.get("name") for case in cases if "within the allowed share" in case.find("system-out").text} == \
+        below_runs
+    strict = invoke("sweep", sweep, "--out", tmp_path / "out", "--fail-under", best, "--fail-share", "0")
+    assert strict.exit_code == 1 and "FAIL" in strict.output
+    root = ElementTree.parse(sweep_dir / "junit.xml").getroot()
+    assert {case.get("name") for case in root.findall(".//testcase") if case.find("failure") is not None} == \
+        below_runs and root.get("failures") == str(len(below_runs))
 
 
 def test_report_on_a_sweep_folder_links_every_run(tmp_path: Path):

@@ -78,7 +78,7 @@ def sweep_command(
     result = verdict(rows, fail_under, fail_share)
     sweep_info = {"name": spec.name, "sweep_file": str(spec.path), "runs_total": len(entries)}
     write_summary_files(sweep_dir, sweep_info, spec.axes, entries, rows, result)
-    write_junit(sweep_dir / JUNIT_FILE, spec.name, entries, rows, fail_under)
+    write_junit(sweep_dir / JUNIT_FILE, spec.name, entries, rows, result)
     from quatgrasp.report.sweep_plots import COMPARISON_PLOT, comparison_png  # matplotlib: not at CLI start-up
 
     (sweep_dir / COMPARISON_PLOT).write_bytes(comparison_png(rows, spec.axes, f"sweep {spec.name}"))

@@ -94,11 +94,13 @@ def _format_number(value: Any) -> str:
 
 
 def write_junit(path: Path, sweep_name: str, runs: Sequence[RunEntry], rows: Sequence[SweepRow],
-                fail_under: float | None) -> Path:
+                result: SweepVerdict) -> Path:
     """A JUnit XML file with one test case per run, so CI systems list the runs.
 
-    A run is an error when it did not finish, a failure when one of its rim points has best epsilon below
-    `fail_under` (when given). Matrix values are test-case properties; each rim point is a line of output.
+    A run is an error when it did not finish. It is a failure when one of its rim points has best epsilon
+    below the verdict's `fail_under` and the verdict failed; when the verdict passed (their share within
+    `fail_share`) those rim points are named in its output instead, so the file never fails a passing sweep.
+    Matrix values are test-case properties; each rim point is a line of output.
     """
     by_run: dict[str, list[SweepRow]] = {run.name: [] for run in runs}
     for row in rows:
@@ -119,19 +121,21 @@ def write_junit(path: Path, sweep_name: str, runs: Sequence[RunEntry], rows: Seq
                  f"best objective {_format_number(row.best_objective)}, {row.evaluations} evaluations, "
                  f"first success {row.first_success if row.first_success is not None else '-'}"
                  for row in run_rows_]
+        below = [row for row in run_rows_ if result.fail_under is not None and is_below(row, result.fail_under)]
         if not all(row.complete for row in run_rows_):
             errors += 1
             error = ElementTree.SubElement(case, "error", type="incomplete",
                                            message="the run did not finish every rim point's budget")
             error.text = "\n".join(lines)
-        elif fail_under is not None:
-            below = [row for row in run_rows_ if is_below(row, fail_under)]
-            if below:
+        elif below:
+            message = f"{len(below)} of {len(run_rows_)} rim points have best epsilon below {result.fail_under:g}"
+            if result.failed:
                 failures += 1
-                failure = ElementTree.SubElement(
-                    case, "failure", type="fail-under",
-                    message=f"{len(below)} of {len(run_rows_)} rim points have best epsilon below {fail_under:g}")
+                failure = ElementTree.SubElement(case, "failure", type="fail-under", message=message)
                 failure.text = "\n".join(line for line, row in zip(lines, run_rows_) if row in below)
+            else:
+                lines.append(f"{message} (rim {', '.join(str(row.rim_index) for row in below)}), within the "
+                             f"allowed share: {result.message}")
         ElementTree.SubElement(case, "system-out").text = "\n".join(lines)
     suite.set("tests", str(len(runs)))
     suite.set("failures", str(failures))
