@@ -279,6 +279,25 @@ def test_best_known_files_of_another_results_version_are_refused(tiny_study, tmp
     assert result.exit_code == 2 and "other.json: made with results version" in result.output
 
 
+def test_a_study_writes_only_where_it_is_told(tiny_study, tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    """--out is required, and --best-known unless --no-yardsticks: a first try from the checkout cannot
+    overwrite the published study in docs/study with a user's sweep."""
+    import shutil
+
+    sweep_dir, best_known_path = tiny_study
+    published = tmp_path / "docs" / "study"
+    published.mkdir(parents=True)
+    shutil.copy(best_known_path, published / "best_known.json")
+    monkeypatch.chdir(tmp_path)
+    mine = tmp_path / "mine"
+    for args, named in (([], "--out"), (["--out", mine], "--best-known"),
+                        (["--out", mine, "--no-yardsticks", "--best-known", best_known_path], "--best-known")):
+        result = invoke("study", sweep_dir, *args, "--no-figure")
+        lines = result.stderr.strip().splitlines()
+        assert result.exit_code == 2 and len(lines) == 1, result.output
+        assert lines[0].startswith("error: ") and named in lines[0]
+    assert [path.name for path in published.iterdir()] == ["best_known.json"] and not mine.exists()
+
 def test_best_known_files_of_another_version_of_the_same_grasp_episode_hold(tiny_study, tmp_path: Path):
     """Version 3 changed the search and the answer stage, not the episode: version 2's yardsticks hold."""
     from quatgrasp import EPISODE_OF_VERSION

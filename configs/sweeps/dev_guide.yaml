@@ -2,7 +2,7 @@
 # point, seed). The four development objects at the rim points of seed 1, optimiser seeds 0-2, budget 300,
 # the answer stage off (only the search is measured): 4 objects x 7 variants x 3 seeds = 84 runs, 420 searches.
 #   quatgrasp sweep configs/sweeps/dev_guide.yaml --out runs --jobs 2     # -> runs/dev_guide/
-#   quatgrasp study runs/dev_guide --windows                               # first rim grasp, windows, CPU
+#   quatgrasp study runs/dev_guide --no-yardsticks --out runs/dev_guide-study   # first rim grasp, windows
 name: dev_guide
 base:
   - ../goblet_tall.yaml

@@ -8,6 +8,7 @@ from typing import Annotated, Optional
 
 import typer
 
+from quatgrasp.errors import InputError
 from quatgrasp.report.command import Renderer
 
 
@@ -42,12 +43,11 @@ def study_command(
     sweep_dirs: Annotated[list[Path], typer.Argument(
         help="A sweep folder, e.g. runs/heldout; several (test splits) are pooled, each with its own "
              "--best-known file.")],
+    out: Annotated[Path, typer.Option(help="Folder for comparison.md, comparison.json, best_so_far.png.")],
     best_known: Annotated[Optional[list[Path]], typer.Option(
-        help="A file `quatgrasp best-known` wrote. With one sweep folder, repeat it to set each rim point's "
-             "yardstick to the best entry of several searches; with several folders, give one per folder, in "
-             "their order. Default: docs/study/best_known.json.")] = None,
-    out: Annotated[Path, typer.Option(help="Folder for comparison.md, comparison.json, best_so_far.png.")] = Path(
-        "docs/study"),
+        help="A file `quatgrasp best-known` wrote (required unless --no-yardsticks). With one sweep folder, "
+             "repeat it to set each rim point's yardstick to the best entry of several searches; with several "
+             "folders, give one per folder, in their order.")] = None,
     figure: Annotated[bool, typer.Option(help="Also render figure2.png: each object with its best grasps.")] = True,
     base: Annotated[str, typer.Option(help="The method the criteria judge, paired against every other.")] = "bamsoo",
     figure_method: Annotated[Optional[str], typer.Option(
@@ -67,7 +67,12 @@ def study_command(
     from quatgrasp.study.comparison import write_study
     from quatgrasp.study.figure import FIGURE_PNG, best_grasps_figure
 
-    known = (best_known or [Path("docs/study/best_known.json")]) if yardsticks else []
+    if yardsticks and not best_known:
+        raise InputError("--best-known: give the yardsticks (a file `quatgrasp best-known` wrote), or "
+                         "--no-yardsticks to compare the searches alone")
+    if not yardsticks and best_known:
+        raise InputError("--best-known: not used with --no-yardsticks; give one of them")
+    known = list(best_known or [])
     for path in write_study(sweep_dirs, known, out, base=base):
         print(path)
     if figure:
