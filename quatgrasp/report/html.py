@@ -201,7 +201,7 @@ def _robustness_note(run: RunData) -> str:
     return (f"<p>Success under perturbation: the recommended grasp (the best one unless a candidate below "
             f"says otherwise) re-simulated {study.trials} times on draws of its own with its "
             f"TCP moved within a {1000 * study.position_noise:g} mm ball, its orientation turned by up "
-            f"to {study.angle_noise_deg:g}&deg; about a random axis and the object's and pads' friction "
+            f"to {study.angle_noise_deg:g}&deg; about a random axis and the friction of every hand-object contact "
             f"scaled by a factor in [{1 - study.friction_scale:g}, {1 + study.friction_scale:g}]"
             f"; the share of trials that still lift the object.</p>")
 
