@@ -207,13 +207,14 @@ def test_progress_counts_simulated_grasps_against_the_budget(capsys: pytest.Capt
     from quatgrasp.experiment.cli import PlainProgress
 
     progress = PlainProgress()
-    progress.start({0: 2}, {0: 0})
+    progress.start(Path("runs/x-1"), {0: 2}, {0: 0})
     screened = evaluation(status="collision_initially", penetration=0.003, screened=True)
     dropped, success = evaluation(status="object_dropped", epsilon=-0.1), evaluation(epsilon=0.02)
     for record in (screened, dropped, screened, success):
         progress.update(record)
     lines = capsys.readouterr().err.splitlines()
-    assert lines == [f"rim 0: 1/2 simulated, 1 screened, best objective {dropped.objective:.4g} (object_dropped)",
+    assert lines == [f"run folder: {Path('runs/x-1')}",
+                     f"rim 0: 1/2 simulated, 1 screened, best objective {dropped.objective:.4g} (object_dropped)",
                      f"rim 0: 2/2 simulated, 2 screened, best objective {success.objective:.4g} (success)"]
 
 
@@ -254,9 +255,10 @@ def test_killed_run_is_incomplete_and_resumes_to_the_uninterrupted_result(goblet
     process = _start_run(goblet_config, out, budget)
     run_dir = _wait_for_records(out, process, at_least=10)
     process.send_signal(signal.SIGKILL)  # at least 70 grasps and the robustness study are to come
-    process.wait()
+    stdout, stderr = process.communicate()
     salvaged, complete = read_evaluations(run_dir / "evaluations.mcap")
     assert process.returncode == -signal.SIGKILL and not complete  # the kill, not the run's end, stopped it
+    assert not stdout and f"run folder: {run_dir}" in stderr.splitlines()  # named as the run started
     assert len(salvaged) >= 10  # what was flushed before the kill is all there
     for rim in {record["rim_index"] for record in expected}:  # the rim points' searches run side by side
         salvaged_here = [record for record in comparable(salvaged) if record["rim_index"] == rim]

@@ -1,7 +1,8 @@
 """`quatgrasp run` (and `--resume`) and `quatgrasp validate`: the experiment commands.
 
-Progress goes to stderr (rich bars on a terminal, plain lines in CI or when piped) so that the last line of
-stdout is the run folder's path, ready for `quatgrasp report "$(... | tail -n 1)"`.
+Progress goes to stderr (rich bars on a terminal, plain lines in CI or when piped), first of all the run
+folder (`run folder: ...`), so that the last line of stdout is the run folder's path, ready for
+`quatgrasp report "$(... | tail -n 1)"`.
 """
 
 from __future__ import annotations
@@ -23,6 +24,12 @@ if TYPE_CHECKING:  # the config schema loads inside the commands, after `run` ha
 PLAIN_STEP_FRACTION = 0.1
 
 
+def announce_folder(run_dir: Path) -> None:
+    """Name the run folder on stderr as the run starts, so a run killed before its end (kill -9, no last
+    line on stdout) can still be found and resumed."""
+    print(f"run folder: {run_dir}", file=sys.stderr, flush=True)
+
+
 class PlainProgress:
     """Progress as plain lines on stderr, for CI logs and pipes."""
 
@@ -32,8 +39,9 @@ class PlainProgress:
         self.screened: dict[int, int] = {}
         self.best: dict[int, tuple[float, str]] = {}
 
-    def start(self, totals: dict[int, int], done: dict[int, int]) -> None:
-        """Remember the budgets; say how much a resumed run already has."""
+    def start(self, run_dir: Path, totals: dict[int, int], done: dict[int, int]) -> None:
+        """Name the folder, remember the budgets; say how much a resumed run already has."""
+        announce_folder(run_dir)
         self.totals, self.done = dict(totals), dict(done)
         for index in totals:
             if done[index]:
@@ -79,8 +87,9 @@ class RichProgress:
         self.bars: dict[int, Any] = {}
         self.best: dict[int, float] = {}
 
-    def start(self, totals: dict[int, int], done: dict[int, int]) -> None:
-        """A bar per rim point, already advanced by the replayed evaluations."""
+    def start(self, run_dir: Path, totals: dict[int, int], done: dict[int, int]) -> None:
+        """Name the folder, then a bar per rim point, already advanced by the replayed evaluations."""
+        announce_folder(run_dir)
         self.progress.start()
         for index, total in totals.items():
             self.bars[index] = self.progress.add_task("", total=total, completed=done[index], rim=index, best="")
@@ -117,7 +126,8 @@ def run_command(
         help="Run the rim points on a Dask cluster (tcp://HOST:PORT) instead of local processes.")] = None,
     resume: Annotated[Optional[Path], typer.Option(help="Continue the interrupted run in RUN_DIR.")] = None,
 ) -> None:
-    """Search grasp orientations at each rim point of CONFIG; print the new run folder last.
+    """Search grasp orientations at each rim point of CONFIG; print the new run folder last (and on stderr
+    as the run starts).
 
     Writes RUN_DIR/config.yaml (resolved), evaluations.mcap (every evaluation) and summary.json.
     Exit 0 when done, 2 on bad input, 130 on Ctrl-C (the log is closed; continue with --resume RUN_DIR).

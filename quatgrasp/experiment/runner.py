@@ -45,10 +45,11 @@ class RunInterrupted(KeyboardInterrupt):
 
 
 class RunProgress(Protocol):
-    """Receives progress of a run: the budget and done count per rim point, then each new record."""
+    """Receives progress of a run: its folder, the budget and done count per rim point, then each new record."""
 
-    def start(self, totals: dict[int, int], done: dict[int, int]) -> None:
-        """Called once before any work, with budget and already logged evaluations per rim point."""
+    def start(self, run_dir: Path, totals: dict[int, int], done: dict[int, int]) -> None:
+        """Called once before any work (the folder already holds config.yaml), with the run folder and the
+        budget and already logged evaluations per rim point."""
 
     def update(self, record: dict[str, Any]) -> None:
         """Called for each new evaluation record, after it is in the log."""
@@ -108,7 +109,7 @@ def _run(run_dir: Path, prepared: Prepared, salvaged: Sequence[dict[str, Any]], 
     session = RunSession(run_dir, prepared.resolved, prepared.rim_points, salvaged, salvaged_robustness, resuming)
     tasks = session.tasks()
     if progress is not None:
-        progress.start({task.rim_index: session.budget for task in tasks},
+        progress.start(run_dir, {task.rim_index: session.budget for task in tasks},
                        {task.rim_index: simulated_count(task.replay) for task in tasks})
     def on_record(_session: RunSession, record: Any) -> None:
         if progress is not None and isinstance(record, EvaluationRecord):  # the bars count evaluations
