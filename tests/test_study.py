@@ -139,6 +139,24 @@ def tiny_study(tmp_path_factory) -> tuple[Path, Path]:
     return folder / "out" / "tiny", folder / "best_known.json"
 
 
+
+def test_the_study_and_the_run_summaries_count_the_first_success_alike(tiny_study):
+    """Both count simulated grasps, so a search whose first success comes after screened or model-answered
+    iterations has the same number in comparison.md and in its run's summary.json."""
+    from quatgrasp.experiment.folders import SweepFolder
+
+    sweep_dir, _ = tiny_study
+    folders = {entry.name: entry.run for entry in SweepFolder(sweep_dir).read().runs}
+    behind = 0
+    for search in load_searches(sweep_dir):
+        counted = search.first(np.array(search.statuses) == "success")
+        assert folders[search.run].read_summary().rim(search.rim_index).first_success == counted
+        records, _ = folders[search.run].read_evaluations()
+        iteration = min((r.iteration for r in records if r.rim_index == search.rim_index and r.status == "success"),
+                        default=None)
+        behind += counted is not None and iteration > counted
+    assert behind, "some first success of the tiny sweep should come after iterations that were not simulated"
+
 def test_best_known_file_has_one_entry_per_rim_point_of_the_sweep(tiny_study):
     _, best_known_path = tiny_study
     document = json.loads(best_known_path.read_text())
@@ -260,6 +278,25 @@ def test_best_known_files_of_another_results_version_are_refused(tiny_study, tmp
                     "--no-figure")
     assert result.exit_code == 2 and "other.json: made with results version" in result.output
 
+
+def test_a_study_writes_only_where_it_is_told(tiny_study, tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    """--out is required, and --best-known unless --no-yardsticks: a first try from the checkout cannot
+    overwrite the published study in docs/study with a user's sweep."""
+    import shutil
+
+    sweep_dir, best_known_path = tiny_study
+    published = tmp_path / "docs" / "study"
+    published.mkdir(parents=True)
+    shutil.copy(best_known_path, published / "best_known.json")
+    monkeypatch.chdir(tmp_path)
+    mine = tmp_path / "mine"
+    for args, named in (([], "--out"), (["--out", mine], "--best-known"),
+                        (["--out", mine, "--no-yardsticks", "--best-known", best_known_path], "--best-known")):
+        result = invoke("study", sweep_dir, *args, "--no-figure")
+        lines = result.stderr.strip().splitlines()
+        assert result.exit_code == 2 and len(lines) == 1, result.output
+        assert lines[0].startswith("error: ") and named in lines[0]
+    assert [path.name for path in published.iterdir()] == ["best_known.json"] and not mine.exists()
 
 def test_best_known_files_of_another_version_of_the_same_grasp_episode_hold(tiny_study, tmp_path: Path):
     """Version 3 changed the search and the answer stage, not the episode: version 2's yardsticks hold."""

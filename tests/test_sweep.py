@@ -15,11 +15,13 @@ from hypothesis import strategies as st
 from quatgrasp.errors import InputError
 from quatgrasp.experiment.config import apply_overrides
 from quatgrasp.experiment.log import read_evaluations, read_kinematic, read_answers
+from quatgrasp.experiment.summary import summarize_rim_point
 from quatgrasp.report.sweep_plots import group_axes, success_curve
 from quatgrasp.report.sweep_rows import SweepRow
 from quatgrasp.experiment.folders import RunEntry
 from quatgrasp.sweep.results import verdict, write_junit
 from quatgrasp.sweep.spec import format_override, load_sweep
+from tests.record_helpers import evaluation
 from sweep_helpers import comparable_rows, invoke, kill_sweep_after_its_first_run, write_base_config, write_sweep
 
 SCALARS = st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=False, allow_infinity=False), st.booleans(),
@@ -169,7 +171,7 @@ def test_junit_has_one_case_per_run_with_failures_and_errors(tmp_path: Path):
     rows = _rows([0.1, 0.2, 0.1, -0.3]) + _rows([0.4, 0.5], complete=False)
     rows[4:] = [dataclasses.replace(row, run="r2") for row in rows[4:]]
     runs = [RunEntry(f"r{index}", {"optimizer.seed": index}, tmp_path / f"r{index}") for index in range(3)]
-    root = ElementTree.parse(write_junit(tmp_path / "junit.xml", "s", runs, rows, fail_under=0.0)).getroot()
+    root = ElementTree.parse(write_junit(tmp_path / "junit.xml", "s", runs, rows, verdict(rows, 0.0))).getroot()
     cases = root.findall("./testsuite/testcase")
     assert [case.get("name") for case in cases] == ["r0", "r1", "r2"]
     assert [case.find("failure") is not None for case in cases] == [False, True, False]
@@ -185,6 +187,36 @@ def test_success_curve_and_groups_have_known_answers():
     assert group_axes(["base", "optimizer.method", "optimizer.seed", "object.mesh", "optimizer.budget"]) == [
         "optimizer.method", "optimizer.budget"]
 
+
+
+def test_junit_agrees_with_a_verdict_that_allows_a_share_below(tmp_path: Path):
+    """1 of 4 rim points below 0 passes with --fail-share 0.25: no failed test case, the rim point named in
+    the run's output; without the share it fails, and so does that run's test case."""
+    rows = _rows([0.1, 0.2, 0.1, -0.3])
+    runs = [RunEntry(f"r{index}", {}, tmp_path / f"r{index}") for index in range(2)]
+    passed = verdict(rows, 0.0, 0.25)
+    root = ElementTree.parse(write_junit(tmp_path / "junit.xml", "s", runs, rows, passed)).getroot()
+    assert not passed.failed and root.get("failures") == "0" and not root.findall(".//failure")
+    output = [case.find("system-out").text for case in root.findall(".//testcase")]
+    assert "below" not in output[0] and "1 of 2 rim points have best epsilon below 0 (rim 1)" in output[1]
+    assert passed.message in output[1]
+    failed = verdict(rows, 0.0, 0.0)
+    root = ElementTree.parse(write_junit(tmp_path / "junit.xml", "s", runs, rows, failed)).getroot()
+    assert failed.failed and root.get("failures") == "1" and "rim 1" in root.find(".//failure").text
+    unjudged = ElementTree.parse(write_junit(tmp_path / "junit.xml", "s", runs, rows, verdict(rows, None))).getroot()
+    assert unjudged.get("failures") == "0" and "below" not in ElementTree.tostring(unjudged, encoding="unicode")
+
+def test_a_method_that_succeeded_everywhere_reaches_100_percent_at_its_budget():
+    """The curve's axis counts simulated grasps: a success on the last of 4, logged at iteration 9 after
+    screened and model-answered orientations, is within the budget."""
+    screened = dict(status="collision_initially", penetration=0.002, screened=True)
+    records = [evaluation(iteration=1, **screened), *(evaluation(iteration=i, status="object_missed",
+                                                                 miss_distance=0.01) for i in (3, 5, 7)),
+               evaluation(iteration=8, **screened), evaluation(iteration=9, epsilon=0.04)]
+    rim = summarize_rim_point(0, None, records, 1.0, kinematic_evaluations=3)
+    rows = [dataclasses.replace(row, evaluations=rim.evaluations, first_success=rim.first_success)
+            for row in _rows([0.04, 0.04])]
+    assert success_curve(rows, rim.evaluations).tolist() == [0.0, 0.0, 0.0, 1.0]
 
 def test_worker_finds_bundled_meshes_under_its_own_install(tmp_path: Path):
     from quatgrasp.resources import models_dir
@@ -245,6 +277,20 @@ def test_local_sweep_writes_run_folders_summary_junit_and_skips_finished_runs(tm
     assert listed.exit_code == 0 and listed.stdout.count("\tfinished") == 2
     passing = invoke("sweep", sweep, "--out", tmp_path / "out", "--fail-under", "-1000")
     assert passing.exit_code == 0 and "PASS" in passing.output
+    # below the best, within the allowed share: the verdict passes, and so does every JUnit test case
+    below_runs = {row["run"] for row in document["rows"] if row["best_epsilon"] < best}
+    assert below_runs, "the tiny sweep's rim points should not all tie"
+    allowed = invoke("sweep", sweep, "--out", tmp_path / "out", "--fail-under", best, "--fail-share", "0.75")
+    assert allowed.exit_code == 0 and "PASS" in allowed.output
+    cases = ElementTree.parse(sweep_dir / "junit.xml").getroot().findall(".//testcase")
+    assert not [case for case in cases if case.find("failure") is not None]
+    assert {case.get("name") for case in cases if "within the allowed share" in case.find("system-out").text} == \
+        below_runs
+    strict = invoke("sweep", sweep, "--out", tmp_path / "out", "--fail-under", best, "--fail-share", "0")
+    assert strict.exit_code == 1 and "FAIL" in strict.output
+    root = ElementTree.parse(sweep_dir / "junit.xml").getroot()
+    assert {case.get("name") for case in root.findall(".//testcase") if case.find("failure") is not None} == \
+        below_runs and root.get("failures") == str(len(below_runs))
 
 
 def test_report_on_a_sweep_folder_links_every_run(tmp_path: Path):
