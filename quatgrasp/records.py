@@ -610,7 +610,7 @@ class RunSummary(Record):
     evaluations: int = field(metadata=doc("simulated grasps of every rim point's search"))
     screened: int = field(metadata=doc("orientations the collision precheck answered"))
     kinematic_evaluations: int = field(default=0, metadata=doc("orientations the guide put to the kinematic model"))
-    wall_time_s: float = field(metadata=doc("the run's wall time (s); a resumed run's: its last session"))
+    wall_time_s: float = field(metadata=doc("the run's wall time (s); a resumed run's: its last resume alone"))
     rim_points: tuple[RimSummary, ...] = field(metadata=doc("one entry per rim point, in order"))
     versions: dict[str, str] = field(default_factory=dict, metadata=doc("quatgrasp, Python and packages"))
     git: str | None = field(default=None, metadata=doc(

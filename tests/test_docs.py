@@ -13,7 +13,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
-README_MAX_LINES = 250
+README_MAX_LINES = 150
 README_MAX_WIDTH = 110
 LINKED_PAGES = sorted([README, ROOT / "models" / "README.md", ROOT / "models" / "sdh" / "README.md",
                        *(ROOT / "docs").rglob("*.md")])
@@ -76,6 +76,50 @@ def test_the_link_checker_finds_a_broken_link(tmp_path):
     assert anchors(page) == {"title"}
     assert slug("Grasp simulation: speed and outcomes per object") == "grasp-simulation-speed-and-outcomes-per-object"
     assert slug("`run_state`: one run's files") == "run_state-one-runs-files"
+
+
+EXPLANATION_PAGES = ["design", "architecture", "quality", "physics", "kinematic", "optimizers", "search", "study",
+                     "pans", "performance"]
+EXPLANATION_MAX_LINES = 300
+# Prose that dates a section or names the sittings that produced it: an ISO date, or a work session. Code
+# (fenced blocks and `inline` spans) is exempt, where a class or a variable may be called a session.
+DATED = re.compile(r"\b20\d\d-[01]\d-[0-3]\d\b|\bsessions?\b", re.I)
+INLINE_CODE = re.compile(r"`[^`\n]*`")
+
+
+def prose_lines(page: Path) -> list[tuple[int, str]]:
+    """(line number, text) of a Markdown page outside fenced blocks, inline code blanked out."""
+    lines, inside = [], False
+    for number, line in enumerate(page.read_text().splitlines(), 1):
+        if line.strip().startswith("```"):
+            inside = not inside
+            continue
+        if not inside:
+            lines.append((number, INLINE_CODE.sub("", line)))
+    return lines
+
+
+@pytest.mark.parametrize("name", EXPLANATION_PAGES)
+def test_an_explanation_page_is_at_most_300_lines(name):
+    page = ROOT / "docs" / f"{name}.md"
+    assert len(page.read_text().splitlines()) <= EXPLANATION_MAX_LINES, f"{page.name} is too long"
+
+
+@pytest.mark.parametrize("page", [README, *sorted((ROOT / "docs").rglob("*.md"))],
+                         ids=lambda p: str(p.relative_to(ROOT)))
+def test_docs_describe_the_project_as_it_is_not_the_dates_and_sessions_that_made_it(page):
+    hits = [f"{number}: {match.group(0)}" for number, line in prose_lines(page) if (match := DATED.search(line))]
+    assert not hits, f"{page.relative_to(ROOT)}: " + "; ".join(hits)
+
+
+@pytest.mark.parametrize("line, found", [
+    ("## Results version 2 (2026-12-15)", True), ("measured in session 10", True), ("Sessions differ", True),
+    ("`RunSession` holds a rim point", False), ("seed 2026 and budget 300", False), ("version 12-15", False),
+])
+def test_the_dated_pattern_finds_dates_and_sessions_but_not_code(tmp_path, line, found):
+    page = tmp_path / "page.md"
+    page.write_text(f"# Title\n\n{line}\n```\nsession = 1  # 2026-12-15\n```\n")
+    assert bool(prose_lines(page) and any(DATED.search(text) for _, text in prose_lines(page))) is found
 
 
 def _scanned_files() -> list[Path]:

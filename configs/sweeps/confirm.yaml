@@ -20,7 +20,7 @@ base:
 matrix:
   optimizer:
     - {label: bamsoo, method: bamsoo}
-    - {label: paper, method: bamsoo, screen: false, options.domain: s3, options.split: octree,
+    - {label: paper, method: bamsoo, guide: none, screen: false, options.domain: s3, options.split: octree,
        options.kernel: chart}
     - {label: soo, method: soo}
     - {label: random, method: random}

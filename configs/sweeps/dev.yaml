@@ -2,7 +2,7 @@
 # (object, rim point, seed). Tune only on these two objects and seeds 0-2; the other objects are held out.
 #   nice -n 5 quatgrasp sweep configs/sweeps/dev.yaml --out runs --jobs 2   # -> runs/dev/, re-run to resume
 # 2 objects x 7 variants x 3 seeds = 42 runs; every run has 5 rim points at 300 simulated grasps, screened,
-# with the default candidates (5, re-ranked by 10 perturbed trials each) and 50 fresh trials of the
+# with the default answer stage (candidates raced under perturbation) and 50 fresh trials of the
 # recommended grasp. The results and the paired comparison are in docs/search.md.
 name: dev
 base:

@@ -5,7 +5,7 @@
 # robustness section), so their logs can be replayed into these folders and only the answer stage
 # simulated; run on its own, this sweep searches from scratch with the same result.
 #   nice -n 5 quatgrasp sweep configs/sweeps/dev_answer.yaml --out runs --jobs 2   # -> runs/dev_answer/
-# The results are in docs/search.md ("Candidates clear of the band's edge").
+# The results are in docs/search.md ("Clearance order").
 name: dev_answer
 base:
   - ../goblet_tall.yaml

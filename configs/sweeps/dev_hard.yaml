@@ -3,7 +3,7 @@
 # with the tree). Robustness off: only the search is compared. Tune only here; the test split is held out.
 #   nice -n 5 quatgrasp sweep configs/sweeps/dev_hard.yaml --out runs --jobs 2   # -> runs/dev_hard/
 # 2 objects x 2 rim-point seeds x 5 variants x 3 seeds = 60 runs of 5 rim points at 300 simulated grasps.
-# The results are in docs/search.md ("A harder development split").
+# The results are in docs/search.md ("Random rotations in the tree").
 name: dev_hard
 base:
   - ../goblet_tall.yaml

@@ -3,7 +3,7 @@
 # without looking at the test split. Robustness off: only the search is compared.
 #   nice -n 5 quatgrasp sweep configs/sweeps/dev_narrow.yaml --out runs --jobs 2   # -> runs/dev_narrow/
 # 2 objects x 2 rim-point seeds x 5 variants x 3 seeds = 60 runs of 5 rim points at 300 simulated grasps.
-# The results are in docs/search.md ("Development objects with narrow windows").
+# The results are in docs/search.md ("The development split").
 name: dev_narrow
 base:
   - ../dev/mug_slim.yaml

@@ -2,8 +2,8 @@
 # development split show what the test split shows (BaMSOO level with or behind SOO, random search and TPE
 # on the recommended grasp's local success)? The four development objects at the rim points of seed 1,
 # optimiser seeds 0-2, budget 300: 4 objects x 4 methods x 3 seeds = 48 runs, 240 searches. Then three
-# BaMSOO variants with trust regions on SO(3) (docs/search.md, "The options"), which were last measured
-# with an older answer stage: 36 more runs.
+# BaMSOO variants with trust regions on SO(3) (docs/search.md, "The options beyond the paper"), which were
+# last measured with an older answer stage: 36 more runs.
 #   nice -n 5 quatgrasp sweep configs/sweeps/dev_peers.yaml --out runs --jobs 2   # -> runs/dev_peers/
 # The results are in docs/search.md ("The peers on the development split").
 name: dev_peers

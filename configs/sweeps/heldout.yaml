@@ -7,8 +7,9 @@
 #   paper   the paper's configuration: BaMSOO on the full S^3, octree splits, GP on the chart angles,
 #           unscreened as published
 #   soo, direct, random   the peers of its own family; tpe, cmaes   the ones a robotics user would pick
-# Every rim point's answer gets the default robustness stage (8 candidates re-ranked by 10 perturbed trials
-# each, the 2 best by 20 more, then 50 fresh trials of the recommended one), as for any run.
+# Every rim point's answer gets the default answer stage (up to 6 candidates raced under common perturbations,
+# then 50 fresh trials of the recommended one), as for any run, and every method but `paper` the default
+# kinematic guide. The report in docs/study/ was made at results version 2, before the guide and the race.
 # 6 objects x 7 methods x 3 seeds = 126 runs, 630 searches, 189,000 simulated grasps. docs/study.md says how
 # the runs are judged; `make study` makes the yardsticks first (quatgrasp best-known), then this sweep:
 #   quatgrasp sweep configs/sweeps/heldout.yaml --out runs        # -> runs/heldout/, re-run to resume
@@ -24,7 +25,7 @@ base:
 matrix:
   optimizer:
     - {label: bamsoo, method: bamsoo}
-    - {label: paper, method: bamsoo, screen: false, options.domain: s3, options.split: octree,
+    - {label: paper, method: bamsoo, guide: none, screen: false, options.domain: s3, options.split: octree,
        options.kernel: chart}
     - {label: soo, method: soo}
     - {label: direct, method: direct}
