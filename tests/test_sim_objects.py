@@ -32,7 +32,7 @@ def test_random_search_grasps_a_goblet_lip():
 # A physical limit, measured and documented in docs/pans.md: with the SDH's PAR preset a pan's weight
 # twists a two-pad pinch 20-30x harder than a goblet's, most orientations hit the table, and successful
 # orientations are 0.02-3 % of SO(3) at a pan's lip. With soft-finger scoring (the pads' torsion counted,
-# as MuJoCo's condim-6 pads hold it) 300 random draws find epsilon > 0 at 1 / 2 / 4+ of 5 points
+# as MuJoCo's condim-6 pads hold it) 300 random draws find epsilon > 0 at 1 / 2 / 5 of 5 points
 # (pan_large / pan_medium / pan_small): pan_small passes, the two larger pans do not. Strict: a pan
 # that passes is news.
 PAN_LIMIT = pytest.mark.xfail(
@@ -58,22 +58,17 @@ def test_random_search_grasps_four_of_five_rim_points(name):
     assert sum(found) >= 4, f"{name}: successes at {found}"
 
 
-# The search criterion of the study (docs/study.md), with the project's default search: per test-split
-# object, at least 4 of its 5 rim points (all, when fewer have one) where the best-known search found a rim
-# grasp with epsilon > 0 get one in the median of seeds 3-5. The same searches as the study's `bamsoo` runs
-# (robustness off: it does not change the search). Measured limit, as the study reports it: the mug 3 and
-# pan_large 1 of 5. Strict: an object that starts passing is news.
-SEARCH_LIMIT = pytest.mark.xfail(
-    strict=True,
-    reason="measured limit (docs/study.md): BaMSOO's rim grasps with eps > 0 in the median seed at 3 (mug) and "
-           "1 (pan_large) of 5 rim points",
-)
-STUDY_OBJECTS = ("bowl", "goblet_balloon", "goblet_coupe", "mug", "pan_large", "pan_small")
+# The search criterion of the study (docs/study.md), with the project's default search (the kinematic guide
+# on): per test-split object, at least 4 of its 5 rim points (all, when fewer have one) where the best-known
+# search found a rim grasp with epsilon > 0 get one in the median of seeds 3-5, at the first split's rim
+# points (robustness off: it does not change the search). The mug, 3 of 5 for the unguided search of results
+# version 2, passes with the guide. The pans are left out: a guided BaMSOO search of a pan at budget 300
+# costs tens of minutes of CPU in its Gaussian process (docs/performance.md, "The guided search on the pans").
+STUDY_OBJECTS = ("bowl", "goblet_balloon", "goblet_coupe", "mug")
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [pytest.param(n, marks=SEARCH_LIMIT) if n in ("mug", "pan_large") else n
-                                  for n in STUDY_OBJECTS])
+@pytest.mark.parametrize("name", STUDY_OBJECTS)
 def test_the_default_search_grasps_four_of_five_rim_points(name, tmp_path):
     """`quatgrasp sweep` of the object's config at the study's rim points and seeds, judged by the study's
     own per-object criterion against the frozen yardsticks of docs/study/best_known.json."""
@@ -83,8 +78,8 @@ def test_the_default_search_grasps_four_of_five_rim_points(name, tmp_path):
 
     from quatgrasp.resources import configs_dir
     from quatgrasp.study.best_known import read_best_known
-    from quatgrasp.study.criteria import object_rows, score_search
-    from quatgrasp.study.tables import known_entry, load_searches
+    from quatgrasp.study.criteria import judgement
+    from quatgrasp.study.tables import load_searches
 
     best_known = read_best_known(Path(__file__).resolve().parents[1] / "docs" / "study" / "best_known.json")
     sweep = tmp_path / "criterion.yaml"
@@ -96,5 +91,5 @@ def test_the_default_search_grasps_four_of_five_rim_points(name, tmp_path):
                    check=True, capture_output=True)
     searches = load_searches(tmp_path / "criterion")
     assert len(searches) == 15
-    [row] = object_rows([score_search(search, known_entry(search, best_known)) for search in searches])
+    [row] = judgement(searches, best_known, "bamsoo")["objects"]
     assert row["methods"]["bamsoo"] >= row["needed"], row
