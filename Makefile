@@ -68,7 +68,7 @@ study-third: $(STAMP) docs/study/third/best_known.json
 	$(QG) sweep configs/sweeps/third.yaml --out runs
 	$(QG) study runs/third --best-known docs/study/third/best_known.json --out docs/study/third
 
-## A fourth test split, kept fresh for the next search change (its yardsticks are frozen; no run of it yet).
+## A fourth test split, for the kinematic guide (its yardsticks are frozen; its core is judged in docs/study/fourth).
 docs/study/fourth/best_known.json: | $(STAMP)
 	$(QG) best-known configs/sweeps/fourth.yaml $(BEST_KNOWN) --out $@
 
