@@ -94,6 +94,31 @@ def checked_pose(rim_point: ArrayLike, q: ArrayLike) -> tuple[np.ndarray, np.nda
     return rim, quat / np.linalg.norm(quat)
 
 
+def object_frame_contacts(data: mujoco.MjData, hits: np.ndarray, object_body: int, is_object_geom: np.ndarray,
+                          contact_model: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The contacts `hits` (indices into data.contact) between hand and object, in the object frame: points,
+    normals into the object, friction mu and torsion.
+
+    Torsion is the contact's own torsional friction (``friction[2]``, metres) where its condim lets it resist
+    torsion (4 or 6), 0 for condim 3 or with ``contact_model: point``. The simulator and the kinematic model
+    read their contacts through this one function, so that both score the same contacts the same way.
+    """
+    if hits.size == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0)
+    contact = data.contact
+    if contact_model == "soft":
+        torsion = np.where(contact.dim[hits] >= 4, contact.friction[hits, 2], 0.0)
+    else:
+        torsion = np.zeros(hits.size)
+    normals = contact.frame[hits, :3].copy()
+    # frame[:3] points geom1 -> geom2: into the object when it is geom2, out of it when it is geom1
+    normals[is_object_geom[contact.geom1[hits]]] *= -1.0
+    obj_pos = data.xpos[object_body]
+    obj_rot = data.xmat[object_body].reshape(3, 3)
+    points = (contact.pos[hits] - obj_pos) @ obj_rot
+    return points, normals @ obj_rot, contact.friction[hits, 0].copy(), torsion
+
+
 @dataclass
 class EpisodeState:
     """What an episode learns as it goes, passed between its phases and read into the GraspResult."""
@@ -584,27 +609,10 @@ class GraspSimulator:
         return max(0.0, float(best))
 
     def _object_contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Hand-object contacts in the object frame: points, normals into the object, mu and torsion.
-
-        Torsion is the contact's own torsional friction (``friction[2]``, metres) where its condim lets it
-        resist torsion (4 or 6), 0 for condim 3 or with ``contact_model: point``.
-        """
-        data, idx = self.data, self.index
-        hits = self._hand_contacts(self._hand_object_pairs)
-        if hits.size == 0:
-            return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0)
-        contact = data.contact
-        if self.settings.contact_model == "soft":
-            torsion = np.where(contact.dim[hits] >= 4, contact.friction[hits, 2], 0.0)
-        else:
-            torsion = np.zeros(hits.size)
-        normals = contact.frame[hits, :3].copy()
-        # frame[:3] points geom1 -> geom2: into the object when it is geom2, out of it when it is geom1
-        normals[idx.is_object_geom[contact.geom1[hits]]] *= -1.0
-        obj_pos = data.xpos[idx.object_body]
-        obj_rot = data.xmat[idx.object_body].reshape(3, 3)
-        points = (contact.pos[hits] - obj_pos) @ obj_rot
-        return points, normals @ obj_rot, contact.friction[hits, 0].copy(), torsion
+        """Hand-object contacts in the object frame (`object_frame_contacts`)."""
+        idx = self.index
+        return object_frame_contacts(self.data, self._hand_contacts(self._hand_object_pairs), idx.object_body,
+                                     idx.is_object_geom, self.settings.contact_model)
 
     def _check(self, start: np.ndarray) -> None:
         """Raise _Unstable on NaN state, a MuJoCo failure warning or an object flung far away."""

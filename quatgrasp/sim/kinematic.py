@@ -34,7 +34,7 @@ import numpy as np
 from quatgrasp.quality import epsilon as gws_epsilon
 from quatgrasp.quality import merge_contacts
 from quatgrasp.sim.objective import band
-from quatgrasp.sim.grasp import GraspSimulator, checked_pose
+from quatgrasp.sim.grasp import GraspSimulator, checked_pose, object_frame_contacts
 
 #: Score bands: the lower edge of a kinematic pinch at the rim point (two fingers, local), a wide pinch, one
 #: finger touching; below 0 nothing touches.
@@ -302,20 +302,8 @@ class KinematicModel:
     def _object_contacts(self, hits: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The hand-object contacts `hits` (indices) in the object frame, as the simulator reads them: points,
         normals into the object, friction and torsion."""
-        if hits.size == 0:
-            return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0)
-        data, idx = self.data, self.simulator.index
-        contact = data.contact
-        if self._contact_model == "soft":
-            torsion = np.where(contact.dim[hits] >= 4, contact.friction[hits, 2], 0.0)
-        else:
-            torsion = np.zeros(hits.size)
-        normals = contact.frame[hits, :3].copy()
-        normals[self._is_object[contact.geom1[hits]]] *= -1.0
-        obj_pos = data.xpos[idx.object_body]
-        obj_rot = data.xmat[idx.object_body].reshape(3, 3)
-        points = (contact.pos[hits] - obj_pos) @ obj_rot
-        return points, normals @ obj_rot, contact.friction[hits, 0].copy(), torsion
+        return object_frame_contacts(self.data, hits, self.simulator.index.object_body, self._is_object,
+                                     self._contact_model)
 
 
 def _matrix(q: np.ndarray) -> np.ndarray:
