@@ -16,6 +16,7 @@ import json
 import math
 import struct
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, Any
@@ -251,33 +252,29 @@ def read_kinematic(path: Path) -> list[KinematicRecord]:
     """Every kinematic-model record in the log (topic /quatgrasp/kinematic), in file order; salvages like
     `read_evaluations`. A missing file holds none; a message that is not a kinematic record is an
     InputError naming the file."""
-    path = Path(path)
-    if not path.is_file():
-        return []
-    finished, _complete = _finished_and_complete(path)
-    records = []
-    for position, message in enumerate(_messages(path, KINEMATIC_TOPIC, finished), start=1):
-        try:
-            records.append(KinematicRecord.from_dict(message))
-        except (InputError, TypeError, ValueError) as error:
-            raise InputError(f"{path}: kinematic message {position} is not a kinematic record ({error})") from None
-    return records
+    return _read_records(Path(path), KINEMATIC_TOPIC, KinematicRecord.from_dict, "kinematic")
 
 
 def read_answers(path: Path) -> list[AnswerRecord]:
     """Every rim point's answer in the log (topic /quatgrasp/answer), in file order; salvages like
     `read_evaluations` (an unfinished file yields its complete chunks). A missing file holds none."""
-    path = Path(path)
+    return _read_records(Path(path), ANSWER_TOPIC, AnswerRecord.from_dict, "answer")
+
+
+def _read_records(path: Path, topic: str, parse: Callable[[dict[str, Any]], Any], kind: str) -> list[Any]:
+    """Every message of `topic` parsed by `parse`, in file order, salvaging an unfinished file like
+    `read_evaluations`; none for a missing file; a message `parse` refuses is an InputError naming the file."""
     if not path.is_file():
         return []
     finished, _complete = _finished_and_complete(path)
-    answers = []
-    for position, message in enumerate(_messages(path, ANSWER_TOPIC, finished), start=1):
+    records = []
+    for position, message in enumerate(_messages(path, topic, finished), start=1):
         try:
-            answers.append(AnswerRecord.from_dict(message))
+            records.append(parse(message))
         except (InputError, TypeError, ValueError) as error:
-            raise InputError(f"{path}: answer message {position} is not an answer record ({error})") from None
-    return answers
+            article = "an" if kind[0] in "aeiou" else "a"
+            raise InputError(f"{path}: {kind} message {position} is not {article} {kind} record ({error})") from None
+    return records
 
 
 def _messages(path: Path, topic: str, finished: bool) -> list[dict[str, Any]]:
