@@ -34,8 +34,9 @@ if str(ROOT) not in sys.path:  # run as a script from a checkout: import the che
 
 from quatgrasp.errors import InputError  # noqa: E402
 from quatgrasp.records import BestKnownPoint  # noqa: E402
-from quatgrasp.sim.objective import RIM_GRASP_OBJECTIVE, is_rim_grasp  # noqa: E402
+from quatgrasp.sim.objective import is_rim_grasp  # noqa: E402
 from quatgrasp.study.comparison import pooled_searches  # noqa: E402
+from quatgrasp.study.criteria import feasible_rim_points  # noqa: E402
 from quatgrasp.study.tables import RimSearch  # noqa: E402
 
 BUDGETS = (60, 150, 300, 600, 1000)
@@ -50,9 +51,7 @@ def window_rates(searches: Iterable[RimSearch], best_known: dict[tuple[str, int]
                  ) -> dict[tuple[str, int], tuple[int, int]]:
     """Per feasible rim point (object, rim index): (rim grasps, simulated grasps) of unguided random search."""
     searches = list(searches)
-    feasible = {(s.object, s.rim_index) for s in searches
-                if s.objectives.size and s.objectives.max() >= RIM_GRASP_OBJECTIVE}
-    feasible |= {key for key, entry in best_known.items() if entry.best_objective >= RIM_GRASP_OBJECTIVE}
+    feasible = feasible_rim_points(searches, best_known)
     counts: dict[tuple[str, int], tuple[int, int]] = {}
     for search in searches:
         key = (search.object, search.rim_index)

@@ -306,13 +306,20 @@ def yardstick_rows(best_known: dict[tuple[str, int], BestKnownPoint],
             for name, rim in keys if (entry := best_known.get((name, rim))) is not None]
 
 
+def feasible_rim_points(searches: Sequence[RimSearch], best_known: dict[tuple[str, int], BestKnownPoint]
+                        ) -> set[tuple[str, int]]:
+    """The (object, rim index) pairs where the best-known search or any of `searches` found a rim grasp."""
+    feasible = {(search.object, search.rim_index) for search in searches
+                if search.objectives.size and search.objectives.max() >= RIM_GRASP_OBJECTIVE}
+    feasible |= {key for key, entry in best_known.items() if entry.best_objective >= RIM_GRASP_OBJECTIVE}
+    return feasible
+
+
 def judgement(searches: Sequence[RimSearch], best_known: dict[tuple[str, int], BestKnownPoint],
               base: str) -> dict[str, Any]:
     """Everything comparison.json holds of the study's protocol: scores, tables and criteria (the scores
     and the yardsticks as dataclasses: `comparison.write_study` writes them as objects of their fields)."""
-    feasible = {(search.object, search.rim_index) for search in searches
-                if search.objectives.max() >= RIM_GRASP_OBJECTIVE}
-    feasible |= {key for key, entry in best_known.items() if entry.best_objective >= RIM_GRASP_OBJECTIVE}
+    feasible = feasible_rim_points(searches, best_known)
     scores = [score_search(search, known_entry(search, best_known), (search.object, search.rim_index) in feasible)
               for search in searches]
     paired = paired_rows(scores, base)
