@@ -45,12 +45,14 @@ __version__ = "0.1.0"
 #      to the kinematic grasp model first and simulated where it says so), and the answer stage racing its
 #      candidates on common perturbations. The grasp episode itself (physics, contacts, objective) is that
 #      of version 2.
-RESULTS_VERSION: int = 3
+#   4: BaMSOO's Gaussian process leaves the screen's values out (the tree and f+ keep them), and a guided
+#      search's screen limit grows by 20 per model value told. The grasp episode is that of version 2.
+RESULTS_VERSION: int = 4
 
 #: The results version whose grasp episode (physics, contacts, scoring) each results version simulates. A
 #: yardstick made by simulating grasps alone, with no search or answer stage (a best-known file), holds for
 #: every results version of the same episode.
-EPISODE_OF_VERSION: dict[int, int] = {1: 1, 2: 2, 3: 2}
+EPISODE_OF_VERSION: dict[int, int] = {1: 1, 2: 2, 3: 2, 4: 2}
 
 #: What the package offers scripts from the layers above it, imported on first use so that `import quatgrasp`
 #: stays light (and sets MUJOCO_GL before anything loads MuJoCo).

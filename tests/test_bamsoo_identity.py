@@ -1,5 +1,5 @@
 """BaMSOO's proposals and told values, bit for bit, against sequences recorded from the code of results
-version 2 (tests/data/bamsoo_sequences.json).
+version 4 (tests/data/bamsoo_sequences.json; the cases without a screen are those of versions 2 and 3).
 
 The GP's floating-point results feed the UCB comparisons, so a change in its arithmetic (another LAPACK
 routine, another summation order, padded matrices) can flip a comparison and change a search; a change of
@@ -7,8 +7,8 @@ the optimiser's speed must not. Each case is a search on a test function, asked 
 its digest is the SHA-256 of, per ask, the number of proposals, then per proposal its quaternion as float64
 bytes and its value, then of the history (quaternion, value, screened) in recording order. The cases cover
 both kernels, both domains and splits, `warp: rank`, `kappa_grid` with refits, trust regions, random
-rotations, the forced evaluation, screening (the GP outgrowing the buffers the budget sized), batches of
-1 and 4, and budgets 300 and 1,000.
+rotations, the forced evaluation, screening, a guide (its model values outgrow the GP buffers the budget
+sized), batches of 1 and 4, and budgets 300 and 1,000.
 
 The recorded digests are those of one numpy / scipy / OpenBLAS build on one kind of CPU (the JSON says
 which); another build may round differently in its BLAS kernels, in which case every case may differ for
@@ -29,13 +29,14 @@ import numpy as np
 import pytest
 
 from quatgrasp.bench.functions import make_function
-from quatgrasp.optim import create_optimizer
+from quatgrasp.optim import Guide, GuideSettings, create_optimizer
 
 DATA = Path(__file__).parent / "data" / "bamsoo_sequences.json"
 GRID = [10.0, 40.0, 160.0, 640.0]
 
 # name -> (function, seed, budget, batch, options, screen threshold or None: a screen that rejects, with
-# value -1, every rotation whose f falls below it)
+# value -1, every rotation whose f falls below it); the GUIDED cases also have a guide whose model is f
+# shifted into the pinch band above 0.2 (the top tenth of bumps3)
 CASES: dict[str, tuple[str, int, int, int, dict[str, Any], float | None]] = {
     "default/bumps3/0": ("bumps3", 0, 300, 1, {}, None),
     "default/bumps5/1": ("bumps5", 1, 300, 1, {}, None),
@@ -59,10 +60,12 @@ CASES: dict[str, tuple[str, int, int, int, dict[str, Any], float | None]] = {
                                                            "h_max": 6}, None),
     "screen/bumps3/9": ("bumps3", 9, 300, 1, {}, 0.3),
     "screen-rank-grid-batch4/bumps5/5": ("bumps5", 5, 300, 4, {"warp": "rank", "kappa_grid": GRID}, 0.3),
+    "guide-screen/bumps3/9": ("bumps3", 9, 300, 1, {}, 0.01),
     "budget1000/bumps3/0": ("bumps3", 0, 1000, 1, {}, None),
     "budget1000-chart-s3/multimodal/1": ("multimodal", 1, 1000, 1, {"kernel": "chart", "domain": "s3"}, None),
     "budget1000-rank-grid-batch4/bumps5/2": ("bumps5", 2, 1000, 4, {"warp": "rank", "kappa_grid": GRID}, None),
 }
+GUIDED = {"guide-screen/bumps3/9"}
 
 
 def run_case(name: str) -> tuple[str, int]:
@@ -70,7 +73,8 @@ def run_case(name: str) -> tuple[str, int]:
     function_name, seed, budget, batch, options, threshold = CASES[name]
     f = make_function(function_name, seed)
     screen = None if threshold is None else (lambda q: -1.0 if f(q) < threshold else None)
-    optimizer = create_optimizer("bamsoo", budget, seed, screen=screen, **options)
+    guide = Guide(lambda q: f(q) + (3.0 if f(q) > 0.2 else 0.0), GuideSettings()) if name in GUIDED else None
+    optimizer = create_optimizer("bamsoo", budget, seed, screen=screen, guide=guide, **options)
     digest = hashlib.sha256()
     while proposals := optimizer.ask(batch):
         digest.update(np.int64(len(proposals)).tobytes())
@@ -82,7 +86,7 @@ def run_case(name: str) -> tuple[str, int]:
     for evaluation in optimizer.history:
         digest.update(np.ascontiguousarray(evaluation.quaternion, dtype=np.float64).tobytes())
         digest.update(np.float64(evaluation.value).tobytes())
-        digest.update(bytes([evaluation.screened]))
+        digest.update(bytes([evaluation.screened] + ([evaluation.guided] if guide is not None else [])))
     return digest.hexdigest(), len(optimizer.history)
 
 

@@ -71,6 +71,42 @@ def test_the_model_is_not_asked_past_its_cap_and_then_every_rotation_is_evaluate
     assert [e.guided for e in history] == [True] * 40 + [False] * 40 and len(called) == 40
 
 
+def test_the_screen_limit_grows_with_the_model_values_told_so_a_guide_does_not_end_a_search_early():
+    """Random search, half the rotations screened, a model that turns most free ones away: unguided, the
+    screen stops nothing; guided, 20 screened per budget unit alone would stop it long before its 40 real
+    evaluations, but the limit also grants 20 per model value told, so it spends its budget."""
+    from quatgrasp.optim import SCREENED_PER_BUDGET
+
+    def screen(q: np.ndarray) -> float | None:
+        return -2.0 if q[1] > 0 else None
+
+    pessimist = Guide(lambda q: -1.0, GuideSettings(accept_above=3.0, patience=30, ratio=40))
+    optimizer = create_optimizer("random", budget=40, seed=1, screen=screen, guide=pessimist)
+    while proposals := optimizer.ask():
+        for proposal in proposals:
+            optimizer.tell(proposal, f(proposal.quaternion))
+    assert optimizer.evaluations == 40 and not optimizer.screen_limit_reached
+    assert optimizer.screened > SCREENED_PER_BUDGET * 40 // 2  # more than half the budget's share alone
+    assert optimizer.screened < SCREENED_PER_BUDGET * (40 + pessimist.told)
+
+
+def test_bamsoo_keeps_screened_values_out_of_its_gp(monkeypatch):
+    """The GP holds the real and the model values; a screened rotation's value only enters the tree."""
+    from quatgrasp.optim.gp import GaussianProcess
+
+    added: list[np.ndarray] = []
+    original = GaussianProcess.add
+    monkeypatch.setattr(GaussianProcess, "add", lambda self, x, y: (added.append(np.array(x)), original(self, x, y))[1])
+
+    def screen(q: np.ndarray) -> float | None:
+        return -2.0 if f(q) < -0.2 else None
+
+    result = maximize(f, "bamsoo", budget=40, seed=3, screen=screen, guide=Guide(model))
+    screened = [e for e in result.history if e.screened]
+    kept = [e for e in result.history if not e.screened]
+    assert screened and len(added) == len(kept)  # every real and model value, nothing screened
+
+
 def test_patience_zero_evaluates_everything_and_the_model_values_are_never_the_best():
     guide = Guide(model, GuideSettings(patience=0))
     history, called = run("soo", guide)

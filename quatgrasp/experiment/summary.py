@@ -74,10 +74,11 @@ def summarize_rim_point(rim_index: int, point: Sequence[float] | None, records: 
     orientations the guide put to the kinematic grasp model, and its answer: the raced candidates (without
     their trials), the recommended one and its study (none when the stage is off, not yet run, or made for
     another search)."""
-    from quatgrasp.optim import SCREENED_PER_BUDGET
+    from quatgrasp.optim.state import screen_limit
 
     ordered = sorted(records, key=lambda record: record.iteration)
     screened = sum(1 for record in ordered if record.screened)
+    told = (ordered[-1].iteration - len(ordered)) if ordered else 0  # iterations the guide's model answered
     best = best_record(ordered)
     if answer is not None and (best is None or not made_for(answer, ordered)):
         answer = None
@@ -89,7 +90,7 @@ def summarize_rim_point(rim_index: int, point: Sequence[float] | None, records: 
         best_epsilon=best.epsilon if best else None, best_volume=best.reported_volume() if best else None,
         status=best.status if best else None, best_iteration=best.iteration if best else None,
         evaluations=len(ordered) - screened, screened=screened,
-        screen_limit_reached=budget is not None and screened >= SCREENED_PER_BUDGET * budget,
+        screen_limit_reached=budget is not None and screened >= screen_limit(budget, told),
         kinematic_evaluations=int(kinematic_evaluations), first_success=first_success,
         wall_time_s=float(wall_time_s), best_grasp=best.grasp() if best else None,
         robustness=answer.study.without_samples() if answer else None,

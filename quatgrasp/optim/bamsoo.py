@@ -6,6 +6,9 @@ a value without an evaluation. B_N = sqrt(2 log(pi^2 N^2 / (6 eta))). The middle
 inherits a real parent value (never an LCB as if it were real); a child whose rotation already has a value
 (antipodes in the s3 domain) takes that value. If `max_nodes_per_evaluation` nodes pass without a real
 evaluation, the next expansion evaluates its best-UCB child, so the tree cannot grow without evaluating.
+A screened rotation's value (the screen's, given free of the budget) enters the tree and f+ but not the GP
+(from results version 4): on a pan most rotations collide, and their values would make the GP's cost, cubic
+in what it holds, dwarf the simulations while telling the UCB test nothing a free screen would not.
 The GP prediction covers the remaining children of a split at once (each child's triangular solve done when
 the child is first looked at), and is redone after each value arrives.
 
@@ -188,8 +191,9 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
             if forced or ucb(index, width) >= best:
                 ticket = state.request(world[index], cell, unknown=True)  # known[index] is up to date
 
-                def arrived(value: float, cell=cell, point=chart[index]) -> None:
-                    learn(point, value)
+                def arrived(value: float, cell=cell, point=chart[index], screened=ticket.screened) -> None:
+                    if not screened:
+                        learn(point, value)
                     tree.push(Node(cell, value, True))
 
                 ticket.then(arrived)
@@ -204,8 +208,10 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
                 explore = explorer is not None and counts["tree"] % options.explore_every == 0
                 if explore:
                     yield from explore_step()
-                if ticket.resolved or local or explore:  # the GP has changed: predict again
+                if (ticket.resolved and not ticket.screened) or local or explore:  # the GP has changed
                     prediction = None
+                elif ticket.screened:  # the GP has not, but f+ may have
+                    best = gp.model_value(state.best_value)
                 # a later sibling may be this rotation's antipode (the s3 domain's first split), known or pending
                 if index + 1 < len(cells):
                     known[index + 1:] = state.lookup_many(world[index + 1:])
@@ -213,6 +219,7 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
                 mean, std = prediction.at(slots[index])
                 tree.push(Node(cell, gp.real_value(mean - width * std), False))
 
-    # the root's value is data like every other: it enters the GP (it did not before results version 2)
+    # the root's value is data like every other: it enters the GP (it did not before results version 2),
+    # unless the screen gave it
     yield from optimistic_search(state, options.domain, options.h_max, expand,
-                                 learn=lambda cell, value: learn(cell.quaternion, value))
+                                 learn=lambda cell, value, screened: None if screened else learn(cell.quaternion, value))

@@ -11,7 +11,7 @@ included); the same seed and batch sizes give the same proposals. A `screen` cal
 rotation before it is evaluated: it returns None for a rotation worth evaluating, or the value to record
 instead; screened rotations cost no budget, are told to the method as real values and appear in the history
 with `screened=True`. A search whose screen rejects everything stops after `SCREENED_PER_BUDGET x budget`
-screened rotations (`screen_limit_reached`). A `guide` (`quatgrasp.optim.guide`) puts each rotation the
+screened rotations, plus as many per model value the guide told (`screen_limit_reached`). A `guide` (`quatgrasp.optim.guide`) puts each rotation the
 screen lets through to a cheap model of f first and tells the method the model's value, free of the
 budget, where the model says it is not worth a real evaluation (`guided=True` in the history). A
 `constraint` confines the search to a region: a rotation outside it is told the constraint's value at once,
@@ -112,8 +112,9 @@ class Optimizer:
 
     @property
     def screen_limit_reached(self) -> bool:
-        """True when the search stopped because the screen rejected `SCREENED_PER_BUDGET x budget` rotations."""
-        return self.state.screened >= SCREENED_PER_BUDGET * self.budget
+        """True when the search stopped because the screen rejected `SCREENED_PER_BUDGET` rotations per unit
+        of budget (and per model value the guide told)."""
+        return self.state.screen_limit_reached
 
     def result(self) -> OptimizeResult:
         """The outcome so far as an OptimizeResult."""

@@ -30,7 +30,8 @@ SAME_ROTATION_TOLERANCE = 1e-9
 # Known rotations are also bucketed by their first component w, in buckets this many per unit: a rotation
 # within the tolerance of a known one (q or -q) has its w or -w in that one's bucket or a neighbour.
 W_BUCKETS_PER_UNIT = 1e5
-# A search that finds no free orientation stops after this many screened proposals per unit of budget.
+# A search that finds no free orientation stops after this many screened proposals per unit of budget (and,
+# with a guide, per model value told in place of a real evaluation: those passed the screen too).
 SCREENED_PER_BUDGET = 20
 # A search whose constraint rejects everything stops after this many rejected proposals per unit of budget.
 OUTSIDE_PER_BUDGET = 1000
@@ -38,6 +39,13 @@ OUTSIDE_PER_BUDGET = 1000
 Screen = Callable[[np.ndarray], "float | None"]
 #: The search's region: None for a rotation inside it, else the value a rotation outside it is told.
 Constraint = Callable[[np.ndarray], "float | None"]
+
+
+def screen_limit(budget: int, told: int = 0) -> int:
+    """Screened rotations after which a search stops: `SCREENED_PER_BUDGET` per unit of budget and per model
+    value a guide told in place of a real evaluation. A guide that turns most free rotations away so does not
+    end a search that still finds free ones, and where nothing is free the search stops at the budget's share."""
+    return SCREENED_PER_BUDGET * (budget + told)
 
 
 class BudgetExhausted(Exception):
@@ -52,12 +60,14 @@ def seed_rotation(seed: int) -> np.ndarray:
 
 
 class Ticket:
-    """A requested value of f: `value` once resolved; callbacks given to `then` run at resolution."""
+    """A requested value of f: `value` once resolved; callbacks given to `then` run at resolution.
+    `screened`: the value is the screen's, given at the request (a model of f may leave it out)."""
 
-    __slots__ = ("value", "_callbacks")
+    __slots__ = ("value", "screened", "_callbacks")
 
-    def __init__(self, value: float | None = None) -> None:
+    def __init__(self, value: float | None = None, screened: bool = False) -> None:
         self.value = value
+        self.screened = screened
         self._callbacks: list[Callable[[float], None]] = []
 
     @property
@@ -126,13 +136,18 @@ class SearchState:
         outside-the-cone ones their limits allow (a method that counts every value uses it as its cap)."""
         guided = self.guide.settings.ratio * self.budget if self.guide is not None else 0
         outside = OUTSIDE_PER_BUDGET * self.budget if self.constraint is not None else 0
-        return self.budget + SCREENED_PER_BUDGET * self.budget + guided + outside + 1
+        return self.budget + SCREENED_PER_BUDGET * (self.budget + guided) + guided + outside + 1
+
+    @property
+    def screen_limit_reached(self) -> bool:
+        """True once the screen has rejected `screen_limit(budget, model values told)` rotations."""
+        return self.screened >= screen_limit(self.budget, self.guide.told if self.guide is not None else 0)
 
     @property
     def exhausted(self) -> bool:
         """True once the budget is taken by evaluations told or pending, or the screen limit is reached."""
         return (self.evaluations + len(self.pending) >= self.budget
-                or self.screened >= SCREENED_PER_BUDGET * self.budget
+                or self.screen_limit_reached
                 or self.outside >= OUTSIDE_PER_BUDGET * self.budget)
 
     @property
@@ -194,7 +209,7 @@ class SearchState:
                 self._remember(q, value)
                 self.screened += 1
                 self._record(Evaluation(self._take_iteration(), q, value, cell, screened=True))
-                return Ticket(value)
+                return Ticket(value, screened=True)
         if self.guide is not None:
             modelled = self.guide(q.copy())
             if modelled is not None:

@@ -88,9 +88,10 @@ class PartitionTree:
 
 def optimistic_search(state: SearchState, domain: str, h_max: str | int,
                       expand: Callable[[PartitionTree, Node], Expansion],
-                      learn: Callable[[Cell, float], None] | None = None) -> Expansion:
+                      learn: Callable[[Cell, float, bool], None] | None = None) -> Expansion:
     """SOO-style sweeps until the budget is spent; `expand(tree, parent)` pushes the valued children, and
-    `learn(cell, value)` is told the root's value (a model learns the children's in `expand`).
+    `learn(cell, value, screened)` is told the root's value and whether the screen gave it (a model learns the
+    children's in `expand`).
 
     Per sweep, from depth 0 to min(depth(T), h_max(n)), the best leaf of each depth is expanded if it beats
     every leaf expanded before it in this sweep. h_max(n) is never below the shallowest leaf's depth, so a
@@ -101,12 +102,14 @@ def optimistic_search(state: SearchState, domain: str, h_max: str | int,
     tree = PartitionTree()
     root = root_cell(domain)
     try:
+        ticket = state.request(state.world(root.quaternion), root)
+
         def arrived(value: float) -> None:
             if learn is not None:
-                learn(root, value)
+                learn(root, value, ticket.screened)
             tree.push(Node(root, value, True))
 
-        state.request(state.world(root.quaternion), root).then(arrived)
+        ticket.then(arrived)
         expansions = 0
         while not state.exhausted:
             if state.full or tree.leaf_count == 0:
