@@ -20,10 +20,11 @@ from tests.record_helpers import grasp_result, scored_evaluation
 NOISE = {"position_noise": 0.005, "angle_noise_deg": 5.0, "friction_scale": 0.3}
 
 
-def settings(candidates: int = 3, race_trials: int = 45, trials: int = 20, recenter: bool = True) -> AnswerSettings:
+def settings(candidates: int = 3, race_trials: int = 45, trials: int = 20, recenter: bool = True,
+             turn_trials: int = 0) -> AnswerSettings:
     return AnswerSettings(trials=trials, candidates=candidates, candidate_separation_deg=10.0,
                           candidate_order="objective", race_trials=race_trials, recenter=recenter, rule=RaceRule(),
-                          noise=NOISE)
+                          noise=NOISE, turn_trials=turn_trials)
 
 
 def grasps(count: int) -> list:
@@ -163,6 +164,33 @@ def test_the_winner_is_turned_into_its_window_and_recommended_while_it_stays_in_
         assert replayed == record and not batches
 
 
+def test_the_winners_trials_go_on_along_the_race_stream_before_its_turn():
+    """Candidate 1 never holds and is out after three rounds, which leaves the winner three trials; with
+    turn_trials 10 it gets draws 3-9 of the same stream, one a request, and is turned by all ten. A logged
+    answer replays the top-up too."""
+    stage = AnswerStage(settings(candidates=2, race_trials=20, turn_trials=10), 0, (0.0, 0.0, 0.1), grasps(2),
+                        seed=4)
+    first = stage.candidates[0].quaternion
+    assert stage.stream == 20
+
+    def respond(batch):
+        return [grasp_result(epsilon=0.02) if isinstance(r, GraspRequest)
+                else trials(r, (lambda d: d % 3 != 2) if r.quaternion == first else (lambda d: False), side=1.0)
+                if r.seed == 4 + RACE_SEED_OFFSET else trials(r, lambda d: True) for r in batch]
+
+    record, batches = run_stage(stage, respond)
+    race = [batch for batch in batches if isinstance(batch[0], TrialsRequest) and batch[0].seed == 4 + RACE_SEED_OFFSET]
+    assert [len(batch) for batch in race] == [2, 2, 2, 7] and record.rounds == 3
+    assert [r.part for r in race[-1]] == [(draw, draw + 1) for draw in range(3, 10)]
+    assert {r.quaternion for r in race[-1]} == {first} and {r.trials for r in race[-1]} == {20}
+    assert [c.trials for c in record.candidates[:2]] == [10, 3] and record.chosen.turned_from == 0
+    assert record.simulations == 3 * 2 + 7 + 1 + 20
+    again = AnswerStage(settings(candidates=2, race_trials=20, turn_trials=10), 0, (0.0, 0.0, 0.1), grasps(2),
+                        seed=4, logged=AnswerRecord.from_dict(json.loads(json.dumps(record.to_dict()))))
+    replayed, batches = run_stage(again, lambda batch: pytest.fail("a logged answer was simulated again"))
+    assert replayed == record and not batches
+
+
 def test_a_logged_answer_is_replayed_without_simulating_and_another_seed_is_not():
     stage = AnswerStage(settings(), 0, (0.0, 0.0, 0.1), grasps(3), seed=5)
     record, _ = run_stage(stage, lambda batch: [grasp_result(epsilon=0.02) if isinstance(r, GraspRequest)
@@ -195,7 +223,7 @@ def test_a_run_logs_and_summarises_each_rim_points_answer(tmp_path: Path):
     config = tmp_path / "goblet.yaml"
     config.write_text(f"name: goblet\nobject: {{mesh: {model_path('objects/goblet_tall.stl')}}}\n"
                       "rim_points: {count: 1, seed: 1}\noptimizer: {budget: 30, seed: 1}\n"
-                      "robustness: {trials: 10, candidates: 3, race: {trials: 12}}\n", encoding="utf-8")
+                      "robustness: {trials: 10, candidates: 3, turn_trials: 8, race: {trials: 12}}\n", encoding="utf-8")
     result = CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "runs"), "--jobs", "1"],
                                 catch_exceptions=False)
     assert result.exit_code == 0, result.stderr
@@ -206,7 +234,7 @@ def test_a_run_logs_and_summarises_each_rim_points_answer(tmp_path: Path):
     chosen = select_candidates(records, 3, 10.0, "clearance")
     assert [c.iteration for c in answer.candidates if c.turned_from is None] == [r.iteration for r in chosen]
     assert rim["recommended"] == answer.recommended and rim["robustness"]["trials"] == 10
-    assert rim["answer_simulations"] == answer.simulations <= 12 + 1 + 10
+    assert rim["answer_simulations"] == answer.simulations <= 12 + 8 + 1 + 10  # race, top-up, turn, study
     assert [c["iteration"] for c in rim["candidates"]] == [c.iteration for c in answer.candidates]
     assert all("samples" not in c for c in rim["candidates"]) and all(c.samples for c in answer.candidates
                                                                       if c.turned_from is None)

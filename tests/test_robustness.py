@@ -303,7 +303,9 @@ def test_a_study_split_into_parts_is_the_whole_study(sdh_box):
     ("robustness.race.trials=0", "robustness.race.trials: must be >= 1"),
     ("robustness.race.p0=0.95", "robustness.race: p1 (0.9) must be above p0 (0.95)"),
     ("robustness.race.alpha=0.5", "robustness.race.alpha: must be < 0.5"),
-    ("robustness.race.trials=5", "robustness: race.trials (5) is fewer than one round of the 6 candidates"),
+    ("robustness.race.trials=3", "robustness: race.trials (3) is fewer than one round of the 4 candidates"),
+    ("robustness.turn_trials=-1", "robustness.turn_trials: must be >= 0"),
+    ("robustness.recenter=false robustness.turn_trials=10", "robustness: turn_trials (10) are the turned winner's"),
     ("robustness.candidates=1", "robustness: recenter needs race trials to turn by"),
     ("robustness.finalists=2", "robustness.finalists: unknown key"),
     ("robustness.candidate_separation_deg=-1", "robustness.candidate_separation_deg: must be >= 0"),
@@ -313,7 +315,7 @@ def test_robustness_config_is_validated(config_file, override, message):
     from quatgrasp.experiment.config import ConfigError, load_config
 
     with pytest.raises(ConfigError, match=re.escape(message)):
-        load_config(config_file, [override])
+        load_config(config_file, override.split())
 
 
 def test_robustness_config_defaults(config_file):
@@ -321,8 +323,8 @@ def test_robustness_config_defaults(config_file):
 
     assert load_config(config_file).resolved()["robustness"] == {
         "trials": 50, "position_noise": 0.005, "angle_noise_deg": 5.0, "friction_scale": 0.3,
-        "candidates": 6, "candidate_separation_deg": 10.0, "candidate_order": "clearance", "recenter": True,
-        "race": {"trials": 45, "p0": 0.7, "p1": 0.9, "alpha": 0.05, "beta": 0.1}}
+        "candidates": 4, "candidate_separation_deg": 10.0, "candidate_order": "clearance", "recenter": True,
+        "turn_trials": 25, "race": {"trials": 30, "p0": 0.7, "p1": 0.9, "alpha": 0.05, "beta": 0.1}}
     # with one candidate there is no race to turn by; switched off, the stage checks nothing more
     assert load_config(config_file, ["robustness.candidates=1", "robustness.recenter=false"])
     assert load_config(config_file, ["robustness.trials=0", "robustness.candidates=1"])

@@ -16,11 +16,13 @@ with probability at most `beta`, one that holds in `p0` or less is accepted with
 
 The race ends when a candidate is accepted (the most local successes among those accepted in that round
 wins), when one is left, or when `race_trials` trials are spent (the best of those still in the race by
-local successes, then successes, then nominal epsilon, wins). The winner is then turned towards the middle
-of its window as its race trials saw it (`window_centre`, one simulation) and listed as a candidate of its
-own; if it is still in the winner's band, it is recommended instead. Last, the recommended grasp gets `trials` fresh perturbations on draws
-of their own (never the race's, whose winner they picked: the winner's curse), and that study is what
-the answer reports.
+local successes, then successes, then nominal epsilon, wins). The winner's trials then go on along the
+same stream up to `turn_trials` (a race that ends early leaves it a dozen or fewer, too few to see its
+window's edge), and it is turned towards the middle of its window as those trials saw it (`window_centre`,
+one simulation) and listed as a candidate of its own; if it is still in the winner's band, it is
+recommended instead. Last, the recommended grasp gets `trials` fresh perturbations on draws of their own
+(never the race's, whose winner they picked: the winner's curse), and that study is what the answer
+reports.
 
 The stage is a generator like the search: it yields the simulations it needs (a round's trials at once)
 and is sent their answers. Given a logged answer it answers every request the logged one made from it, so
@@ -98,6 +100,7 @@ class AnswerSettings:
     recenter: bool
     rule: RaceRule
     noise: dict[str, float]
+    turn_trials: int = 0
 
     @classmethod
     def from_config(cls, section: dict[str, Any]) -> AnswerSettings:
@@ -107,7 +110,8 @@ class AnswerSettings:
                    candidate_order=section["candidate_order"], race_trials=int(race["trials"]),
                    recenter=bool(section["recenter"]),
                    rule=RaceRule(race["p0"], race["p1"], race["alpha"], race["beta"]),
-                   noise={key: float(section[key]) for key in NOISE_KEYS})
+                   noise={key: float(section[key]) for key in NOISE_KEYS},
+                   turn_trials=int(section["turn_trials"]) if section["recenter"] else 0)
 
 
 class AnswerStage:
@@ -124,7 +128,8 @@ class AnswerStage:
         self.rim_point = tuple(float(v) for v in rim_point)
         self.race_seed = int(seed) + RACE_SEED_OFFSET
         self.study_seed = int(seed) + STUDY_SEED_OFFSET
-        self.stream = max(1, settings.race_trials)  # round r is draw r of a stream this long
+        # round r is draw r of a stream this long (the winner's top-up continues it)
+        self.stream = max(1, settings.race_trials, settings.turn_trials)
         self.candidates = select_candidates(records, settings.candidates, settings.candidate_separation_deg,
                                             settings.candidate_order)
         self.samples: list[list[Trial]] = [[] for _ in self.candidates]
@@ -148,6 +153,8 @@ class AnswerStage:
             return None
         started = time.perf_counter()
         winner = yield from self._race()
+        if self.settings.recenter:
+            yield from self._top_up(winner)
         entries = [Candidate.of(record, self.samples[i], dropped_after=self.dropped.get(i))
                    for i, record in enumerate(self.candidates)]
         recommended = winner
@@ -191,6 +198,18 @@ class AnswerStage:
         return max(pool, key=lambda i: (sum(t.local_success for t in self.samples[i]),
                                         sum(t.status == "success" for t in self.samples[i]),
                                         self.candidates[i].epsilon, -i))
+
+    def _top_up(self, winner: int) -> Generator[list[Request], list[Any], None]:
+        """The winner's trials continued on the race's stream up to `turn_trials`, one draw a request, so that
+        its turn sees enough of its window (a race that ends early leaves it a dozen trials or fewer)."""
+        have, want = len(self.samples[winner]), self.settings.turn_trials
+        if want <= have:
+            return
+        requests = [TrialsRequest(self.rim_point, self.candidates[winner].quaternion, self.stream, self.race_seed,
+                                  tuple(self.settings.noise.items()), (draw, draw + 1)) for draw in range(have, want)]
+        answers = yield from self._answered(requests)
+        for trials in answers:
+            self.samples[winner].extend(trials)
 
     def _turn(self, winner: int) -> Generator[list[Request], list[Any], Candidate | None]:
         """The winner turned towards where its race trials held, simulated once (None when its trials all

@@ -189,7 +189,7 @@ class RaceConfig(_Section):
     under perturbation looks like `p0` or less and accepts one at `p1` or more, with Wald's error rates
     `alpha` (accepting a poor one) and `beta` (dropping a good one)."""
 
-    trials: int = Field(45, ge=1)
+    trials: int = Field(30, ge=1)
     p0: float = Field(0.7, gt=0, lt=1)
     p1: float = Field(0.9, gt=0, lt=1)
     alpha: float = Field(0.05, gt=0, lt=0.5)
@@ -209,17 +209,19 @@ class RobustnessConfig(_Section):
     Position noise is the radius (m) of a ball around the rim point, angle noise the largest rotation
     (degrees), friction scale the half-width of the factor range [1 - s, 1 + s]. Up to `candidates` distinct
     grasps of the best band (at least `candidate_separation_deg` apart, in `candidate_order`: by objective,
-    or clearest of the band's edge first) are raced (`race`); with `recenter`, the winner is turned towards
-    the middle of its window as its race trials saw it and recommended instead when the turned grasp, simulated
-    once, stays in the band. Then `trials` perturbations on draws of their own study the recommended grasp.
+    or clearest of the band's edge first) are raced (`race`); with `recenter`, the winner's trials go on to
+    `turn_trials`, it is turned towards the middle of its window as they saw it, and the turned grasp,
+    simulated once, is recommended instead when it stays in the band. Then `trials` perturbations on draws
+    of their own study the recommended grasp.
     """
 
     trials: int = Field(50, ge=0)
-    candidates: int = Field(6, ge=1, le=50)
+    candidates: int = Field(4, ge=1, le=50)
     candidate_separation_deg: float = Field(10.0, ge=0, le=180, allow_inf_nan=False)
     candidate_order: Literal["objective", "clearance"] = "clearance"
     race: RaceConfig = Field(default_factory=lambda: RaceConfig())
     recenter: bool = True
+    turn_trials: int = Field(25, ge=0, le=1000)
     position_noise: float = Field(0.005, ge=0, allow_inf_nan=False)
     angle_noise_deg: float = Field(5.0, ge=0, le=180, allow_inf_nan=False)
     friction_scale: float = Field(0.3, ge=0, lt=1)
@@ -234,6 +236,9 @@ class RobustnessConfig(_Section):
         if self.trials and self.recenter and self.candidates == 1:
             raise ValueError("recenter needs race trials to turn by, and one candidate is not raced: "
                              "give candidates >= 2 or recenter: false")
+        if not self.recenter and "turn_trials" in self.model_fields_set and self.turn_trials:
+            raise ValueError(f"turn_trials ({self.turn_trials}) are the turned winner's: they do nothing with "
+                             "recenter: false")
         return self
 
 
