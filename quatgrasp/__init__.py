@@ -45,8 +45,9 @@ __version__ = "0.1.0"
 #      to the kinematic grasp model first and simulated where it says so), and the answer stage racing its
 #      candidates on common perturbations. The grasp episode itself (physics, contacts, objective) is that
 #      of version 2.
-#   4: BaMSOO's Gaussian process leaves the screen's values out (the tree and f+ keep them), and a guided
-#      search's screen limit grows by 20 per model value told. The grasp episode is that of version 2.
+#   4: BaMSOO's Gaussian process leaves the screen's values out (the tree and f+ keep them), a guided
+#      search's screen limit grows by 20 per model value told, and the answer stage races 4 candidates in 30
+#      trials and tops its winner up to 25 trials before the turn. The grasp episode is that of version 2.
 RESULTS_VERSION: int = 4
 
 #: The results version whose grasp episode (physics, contacts, scoring) each results version simulates. A

@@ -502,7 +502,7 @@ class Candidate(Record):
     local_successes: int = field(metadata=doc("trials that stayed rim grasps (success, every contact local)"))
     dropped_after: int | None = field(default=None, metadata=doc(
         "the round after which the race dropped it", omit_default=True))
-    samples: tuple[Trial, ...] = field(default=(), metadata=doc("its race trials, one a round; not in summary.json",
+    samples: tuple[Trial, ...] = field(default=(), metadata=doc("its race trials, one a draw; not in summary.json",
                                                                  omit_default=True))
 
     @property

@@ -7,7 +7,7 @@
 #   paper   the paper's configuration: BaMSOO on the full S^3, octree splits, GP on the chart angles,
 #           unscreened as published
 #   soo, direct, random   the peers of its own family; tpe, cmaes   the ones a robotics user would pick
-# Every rim point's answer gets the default answer stage (up to 6 candidates raced under common perturbations,
+# Every rim point's answer gets the default answer stage (up to 4 candidates raced under common perturbations,
 # then 50 fresh trials of the recommended one), as for any run, and every method but `paper` the default
 # kinematic guide. The report in docs/study/ was made at results version 2, before the guide and the race.
 # 6 objects x 7 methods x 3 seeds = 126 runs, 630 searches, 189,000 simulated grasps. docs/study.md says how

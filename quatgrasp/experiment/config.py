@@ -236,7 +236,8 @@ class RobustnessConfig(_Section):
         if self.trials and self.recenter and self.candidates == 1:
             raise ValueError("recenter needs race trials to turn by, and one candidate is not raced: "
                              "give candidates >= 2 or recenter: false")
-        if not self.recenter and "turn_trials" in self.model_fields_set and self.turn_trials:
+        # (the default is let through: a resolved config, read back on resume, holds every key)
+        if not self.recenter and self.turn_trials not in (0, type(self).model_fields["turn_trials"].default):
             raise ValueError(f"turn_trials ({self.turn_trials}) are the turned winner's: they do nothing with "
                              "recenter: false")
         return self
