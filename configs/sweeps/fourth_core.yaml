@@ -1,9 +1,7 @@
 # The core of the fourth test split (fourth.yaml): the default search and random search, each with and
 # without the kinematic guide, at 60 and 300 simulated grasps, seeds 12-14. It bears the sweep name
 # `fourth`, and its runs are the same runs as fourth.yaml's (same folders, same resolved configs), so the
-# full sweep resumes from it: 6 objects x 4 methods x 2 budgets x 3 seeds = 144 runs. Guided BaMSOO at 300 on
-# the pans costs hours per run (its Gaussian process, docs/performance.md); the rest took about 80 minutes
-# on 2 cores.
+# full sweep resumes from it: 6 objects x 4 methods x 2 budgets x 3 seeds = 144 runs.
 #   quatgrasp sweep configs/sweeps/fourth_core.yaml --out runs         # -> runs/fourth/
 #   quatgrasp study runs/fourth --best-known docs/study/fourth/best_known.json --out docs/study/fourth
 name: fourth
