@@ -13,6 +13,7 @@ the stage's own figure.
     python scripts/replay_answers.py runs/dev_race --out base.json
     python scripts/replay_answers.py runs/dev_race --set robustness.turn_trials=0 --race-seed-shift 17 --out b.json
     python scripts/replay_answers.py --compare b.json base.json       # b minus base, paired per search
+    python scripts/replay_answers.py runs/fourth --runs "*optimizer-bamsoo_budget-300*" --out test.json
 
 A replay with the run's own settings and no shift repeats the logged answers exactly (tests/test_scripts_answer.py
 runs it on a tiny sweep and checks that).
@@ -109,10 +110,11 @@ def replay_run(folder: str, settings: list[str], shift: int, fresh: bool) -> lis
     return rows
 
 
-def replay(sweep: Path, settings: list[str], shift: int = 0, fresh: bool = False, jobs: int = 2) -> list[dict]:
-    """Every run folder of a sweep folder (or one run folder) replayed."""
+def replay(sweep: Path, settings: list[str], shift: int = 0, fresh: bool = False, jobs: int = 2,
+           runs: str = "*") -> list[dict]:
+    """Every run folder of a sweep folder whose name matches the glob `runs` (or one run folder) replayed."""
     folders = [sweep] if (sweep / "evaluations.mcap").is_file() else sorted(
-        path.parent for path in sweep.glob("*/evaluations.mcap"))
+        path.parent for path in sweep.glob(f"{runs}/evaluations.mcap"))
     if not folders:
         raise InputError(f"{sweep}: no run folder with an evaluations.mcap")
     changed_section(_first_section(folders[0]), settings)  # a bad --set fails here, before any work
@@ -150,6 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", dest="settings", action="append", default=[], metavar="robustness.KEY=VALUE")
     parser.add_argument("--race-seed-shift", type=int, default=0, help="added to every race seed")
     parser.add_argument("--fresh", action="store_true", help="also study each recommended grasp on other draws")
+    parser.add_argument("--runs", default="*", help="only the run folders whose name matches this glob")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", type=Path, help="write the rows here (JSON)")
     parser.add_argument("--compare", nargs=2, type=Path, metavar=("NEW", "BASE"), help="pair two replays")
@@ -164,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.sweep is None:
             raise InputError("give a sweep folder to replay, or --compare NEW BASE")
         os.environ.setdefault("MUJOCO_GL", "egl")
-        rows = replay(args.sweep, args.settings, args.race_seed_shift, args.fresh, args.jobs)
+        rows = replay(args.sweep, args.settings, args.race_seed_shift, args.fresh, args.jobs, args.runs)
     except (InputError, OSError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -65,6 +65,8 @@ def test_another_setting_changes_the_spend_and_two_replays_pair_per_search(sweep
     done = subprocess.run([sys.executable, str(SCRIPT), "--compare", str(tmp_path / "a.json"), str(tmp_path / "b.json")],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and json.loads(done.stdout)["mean"] == pytest.approx(expected)
+    one_seed = replay_answers.replay(sweep, [], jobs=1, runs="*seed-1*")
+    assert one_seed and {r["seed"] for r in one_seed} == {1}
 
 
 @pytest.mark.parametrize("setting", ["robustness.race.trials=1", "optimizer.budget=3", "robustness.turn_trials"])
