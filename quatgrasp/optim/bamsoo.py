@@ -180,7 +180,7 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
                 known[index].then(lambda value, cell=cell: tree.push(Node(cell, value, True)))
                 continue
             remaining = [i for i in range(index, len(cells)) if i != inherited and known[i] is None]
-            if prediction is None:
+            if prediction is None or any(i not in slots for i in remaining):  # (a sibling may turn up unknown)
                 if features is None:
                     features = gp.features(chart)
                 prediction = gp.prediction(features[remaining])
