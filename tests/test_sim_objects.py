@@ -63,7 +63,8 @@ def test_random_search_grasps_four_of_five_rim_points(name):
 # search found a rim grasp with epsilon > 0 get one in the median of seeds 3-5, at the first split's rim
 # points (robustness off: it does not change the search). The mug, 3 of 5 for the unguided search of results
 # version 2, passes with the guide. The pans are left out: a guided BaMSOO search of a pan at budget 300
-# costs tens of minutes of CPU in its Gaussian process (docs/performance.md, "The guided search on the pans").
+# costs about 40 s of CPU per rim point (docs/performance.md, "The guided search on the pans"), so theirs
+# would double the slow suite; the study judges them (docs/study.md).
 STUDY_OBJECTS = ("bowl", "goblet_balloon", "goblet_coupe", "mug")
 
 
