@@ -4,7 +4,6 @@ search; a bad setting is one line and exit status 2."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -13,20 +12,11 @@ from pathlib import Path
 import pytest
 
 from quatgrasp.experiment.log import read_answers
+from tests.script_helpers import SCRIPTS, load_script
 from tests.sweep_helpers import invoke, write_base_config, write_sweep
 
-ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "scripts" / "replay_answers.py"
-
-
-def _module():
-    spec = importlib.util.spec_from_file_location("replay_answers", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-replay_answers = _module()
+SCRIPT = SCRIPTS / "replay_answers.py"
+replay_answers = load_script("replay_answers")
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,6 @@ blind sampler at that rate would find."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -15,20 +14,11 @@ import pytest
 
 from quatgrasp.experiment.log import read_evaluations
 from quatgrasp.study.tables import RimSearch
+from tests.script_helpers import SCRIPTS, load_script
 from tests.sweep_helpers import invoke, write_base_config, write_sweep
 
-ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "scripts" / "blind_sampling.py"
-
-
-def _module():
-    spec = importlib.util.spec_from_file_location("blind_sampling", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-blind_sampling = _module()
+SCRIPT = SCRIPTS / "blind_sampling.py"
+blind_sampling = load_script("blind_sampling")
 
 
 def _search(objective_values, object_name="goblet", rim_index=0, seed=0, algorithm="random", guided=False):
