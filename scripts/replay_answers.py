@@ -139,7 +139,8 @@ def compare(new: list[dict], base: list[dict], key: str = "local_success") -> di
     before = {(r["object"], r["seed"], r["rim_index"]): r for r in base}
     pairs = [(r, before[(r["object"], r["seed"], r["rim_index"])]) for r in new
              if (r["object"], r["seed"], r["rim_index"]) in before and r.get(key) is not None]
-    interval = clustered_interval([a[key] - b[key] for a, b in pairs], [(a["object"], a["rim_index"]) for a, _ in pairs])
+    interval = clustered_interval([a[key] - b[key] for a, b in pairs],
+                                  [(a["object"], a["rim_index"]) for a, _ in pairs])
     return {"new": float(np.mean([a[key] for a, _ in pairs])) if pairs else None,
             "base": float(np.mean([b[key] for _, b in pairs])) if pairs else None,
             "new_simulations_median": float(np.median([a["simulations"] for a, _ in pairs])) if pairs else None,

@@ -52,8 +52,8 @@ def test_another_setting_changes_the_spend_and_two_replays_pair_per_search(sweep
     assert result["mean"] == pytest.approx(expected)
     (tmp_path / "a.json").write_text(json.dumps(without))
     (tmp_path / "b.json").write_text(json.dumps(base))
-    done = subprocess.run([sys.executable, str(SCRIPT), "--compare", str(tmp_path / "a.json"), str(tmp_path / "b.json")],
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run([sys.executable, str(SCRIPT), "--compare", str(tmp_path / "a.json"),
+                           str(tmp_path / "b.json")], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and json.loads(done.stdout)["mean"] == pytest.approx(expected)
     one_seed = replay_answers.replay(sweep, [], jobs=1, runs="*seed-1*")
     assert one_seed and {r["seed"] for r in one_seed} == {1}

@@ -221,5 +221,8 @@ def bamsoo_search(state: SearchState, options: BamsooOptions, seed: int) -> Expa
 
     # the root's value is data like every other: it enters the GP (it did not before results version 2),
     # unless the screen gave it
-    yield from optimistic_search(state, options.domain, options.h_max, expand,
-                                 learn=lambda cell, value, screened: None if screened else learn(cell.quaternion, value))
+    def learn_root(cell, value: float, screened: bool) -> None:
+        if not screened:
+            learn(cell.quaternion, value)
+
+    yield from optimistic_search(state, options.domain, options.h_max, expand, learn=learn_root)

@@ -11,9 +11,10 @@ included); the same seed and batch sizes give the same proposals. A `screen` cal
 rotation before it is evaluated: it returns None for a rotation worth evaluating, or the value to record
 instead; screened rotations cost no budget, are told to the method as real values and appear in the history
 with `screened=True`. A search whose screen rejects everything stops after `SCREENED_PER_BUDGET x budget`
-screened rotations, plus as many per model value the guide told (`screen_limit_reached`). A `guide` (`quatgrasp.optim.guide`) puts each rotation the
-screen lets through to a cheap model of f first and tells the method the model's value, free of the
-budget, where the model says it is not worth a real evaluation (`guided=True` in the history). A
+screened rotations, plus as many per model value the guide told (`screen_limit_reached`). A `guide`
+(`quatgrasp.optim.guide`) puts each rotation the screen lets through to a cheap model of f first and tells
+the method the model's value, free of the budget, where the model says it is not worth a real evaluation
+(`guided=True` in the history). A
 `constraint` confines the search to a region: a rotation outside it is told the constraint's value at once,
 with no iteration, no budget and no history entry (for grasps, an approach cone).
 """
@@ -29,7 +30,7 @@ from quatgrasp.errors import InputError
 from quatgrasp.optim.guide import Guide
 from quatgrasp.optim.registry import build_options, check_budget, method_spec
 from quatgrasp.optim.result import Evaluation, OptimizeResult, Proposal
-from quatgrasp.optim.state import SCREENED_PER_BUDGET, Constraint, Screen, SearchState, seed_rotation
+from quatgrasp.optim.state import Constraint, Screen, SearchState, seed_rotation
 
 
 class Optimizer:
