@@ -4,9 +4,10 @@ recommended, without simulating the searches again.
 Each rim point's logged search (a run folder's evaluations.mcap) is handed to the answer stage
 (`quatgrasp.analysis.answer`) with the run's own `robustness` settings, changed by `--set`, and with
 `--race-seed-shift` another race seed; the stage's simulations run afresh (one process per run folder).
-Every setting's study of its recommended grasp is on the same draws (the study's seed is the search's), so
-two replays of the same searches compare paired. The race's draws are not: the race seed alone moves a
-pooled local success by a few hundredths, so replay a setting under several shifts before you believe it.
+Only finished runs are replayed. Every setting's study of its recommended grasp is on the same draws (the
+study's seed is the search's), so two replays of the same searches compare paired. The race's draws are
+not: the race seed alone moves a pooled local success by a few hundredths, so replay a setting under
+several shifts before you believe it.
 `--fresh` re-studies each recommended grasp on other draws as well (50 trials, seed + 7,777,777), to check
 the stage's own figure.
 
@@ -115,14 +116,23 @@ def replay(sweep: Path, settings: list[str], shift: int = 0, fresh: bool = False
     """Every run folder of a sweep folder whose name matches the glob `runs` (or one run folder) replayed."""
     folders = [sweep] if (sweep / "evaluations.mcap").is_file() else sorted(
         path.parent for path in sweep.glob(f"{runs}/evaluations.mcap"))
+    folders = [folder for folder in folders if _finished(folder)]
     if not folders:
-        raise InputError(f"{sweep}: no run folder with an evaluations.mcap")
+        raise InputError(f"{sweep}: no finished run folder (summary.json complete) matching {runs!r}")
     changed_section(_first_section(folders[0]), settings)  # a bad --set fails here, before any work
     arguments = ([str(f) for f in folders], [settings] * len(folders), [shift] * len(folders), [fresh] * len(folders))
     if jobs <= 1:
         return [row for part in map(replay_run, *arguments) for row in part]
     with ProcessPoolExecutor(jobs) as pool:
         return [row for part in pool.map(replay_run, *arguments) for row in part]
+
+
+def _finished(folder: Path) -> bool:
+    """Whether a run folder's summary says its run is complete (a running or killed run is left out)."""
+    try:
+        return bool(json.loads((folder / "summary.json").read_text(encoding="utf-8")).get("complete"))
+    except (OSError, ValueError):
+        return False
 
 
 def _first_section(folder: Path) -> dict[str, Any]:
