@@ -23,7 +23,6 @@ runs it on a tiny sweep and checks that).
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import os
 import sys
@@ -45,20 +44,15 @@ FRESH_TRIALS = 50
 def changed_section(section: dict[str, Any], settings: list[str]) -> dict[str, Any]:
     """The run's `robustness` section with `robustness.KEY=VALUE` (or `robustness.race.KEY=VALUE`) applied,
     checked by the config's own validation."""
-    import yaml
+    from quatgrasp.experiment.config import ConfigError, RobustnessConfig, apply_overrides
 
-    from quatgrasp.experiment.config import RobustnessConfig
-
-    changed = copy.deepcopy(section)
     for setting in settings:
-        key, sep, value = setting.partition("=")
-        path = key.split(".")
-        if not sep or path[0] != "robustness" or len(path) < 2:
+        if not setting.startswith("robustness."):
             raise InputError(f"--set {setting!r}: expected robustness.KEY=VALUE")
-        target = changed
-        for part in path[1:-1]:
-            target = target.setdefault(part, {})
-        target[path[-1]] = yaml.safe_load(value)
+    try:
+        changed = apply_overrides({"robustness": section}, settings)["robustness"]
+    except ConfigError as error:  # the config's own --set parsing, one line per bad setting
+        raise InputError(str(error).splitlines()[0]) from None
     try:
         return RobustnessConfig(**changed).model_dump()
     except Exception as error:  # pydantic's ValidationError: one line for the user
