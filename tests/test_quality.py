@@ -20,6 +20,7 @@ from quatgrasp import quality
 from quatgrasp.errors import InputError
 from quatgrasp.quality import (
     EPSILON_METHODS,
+    cone_distance,
     epsilon,
     epsilon_and_volume,
     epsilon_and_volume_from_wrenches,
@@ -600,6 +601,61 @@ def test_merge_contacts_without_neighbours_is_the_identity() -> None:
     assert merge_contacts(np.zeros((0, 3)), np.zeros((0, 3)), 0.5, tol=1e-3)[0].shape == (0, 3)
 
 
+# --- one task wrench: the cone distance -----------------------------------------------------------------
+
+
+def friction_cone_edges(mu: float, edges: int = 8) -> np.ndarray:
+    """The linearised friction cone of one contact pushing along +z: forces (k, 3), the first edge along +x."""
+    angles = 2.0 * np.pi * np.arange(edges) / edges
+    return np.column_stack([mu * np.cos(angles), mu * np.sin(angles), np.ones(edges)])
+
+
+@pytest.mark.parametrize("mu", [0.3, 0.8, 1.5])
+def test_the_cone_distance_of_one_friction_cone_in_closed_form(mu: float) -> None:
+    """Inside the cone 0; along +x (the direction of an edge) the sine of its angle to that edge,
+    1 / sqrt(1 + mu^2); straight against the cone 1."""
+    cone = friction_cone_edges(mu)
+    assert cone_distance(cone, [0.0, 0.0, 5.0]) == pytest.approx(0.0, abs=1e-12)
+    assert cone_distance(cone, [0.2 * mu, 0.0, 1.0]) == pytest.approx(0.0, abs=1e-12)
+    assert cone_distance(cone, [1.0, 0.0, 0.0]) == pytest.approx(1.0 / math.sqrt(1.0 + mu**2), abs=1e-12)
+    assert cone_distance(cone, [0.0, 0.0, -1.0]) == pytest.approx(1.0)
+    assert cone_distance(np.zeros((0, 3)), [0.0, 0.0, 1.0]) == 1.0
+
+
+@given(st.integers(0, 10_000), st.floats(0.1, 10.0))
+@settings(max_examples=40, deadline=None)
+def test_the_cone_distance_ignores_the_rows_lengths_and_order(seed: int, scale: float) -> None:
+    """A cone is the same cone whatever positive length its generators have, in any order."""
+    rng = np.random.default_rng(seed)
+    W, target = rng.normal(size=(rng.integers(1, 12), 6)), rng.normal(size=6)
+    lengths = rng.uniform(0.1, 10.0, size=(len(W), 1))
+    expected = cone_distance(W, target)
+    assert 0.0 <= expected <= 1.0
+    assert cone_distance(W * lengths, scale * target) == pytest.approx(expected, abs=1e-9)
+    assert cone_distance(W[rng.permutation(len(W))], target) == pytest.approx(expected, abs=1e-9)
+
+
+def wall_pinch_wrenches(center, torsion: float, scale: float = 10.0) -> np.ndarray:
+    """A two-pad pinch across a 4 mm wall at x = +-2 mm, y = z = 0 (normals along -+x, into the wall), mu 0.8:
+    the wrenches about ``center`` of point contacts (``torsion`` 0) or soft ones."""
+    points = np.array([[0.002, 0.0, 0.0], [-0.002, 0.0, 0.0]])
+    return grasp_wrenches(points, np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]), 0.8, center, scale, 8, torsion)
+
+
+@pytest.mark.parametrize("offset", [0.01, 0.03, 0.1])
+def test_lifting_a_weight_beside_a_point_contact_pinch_in_closed_form(offset: float) -> None:
+    """Two point contacts cannot resist torque about the line through them. With the centre of mass ``offset``
+    along the wall at their height, every wrench they make has torque_x = -s offset f_z (s the torque scale),
+    so the upward force (0, 0, 1, 0, 0, 0) lies s offset / sqrt(1 + (s offset)^2) from their cone; soft pads
+    resist that torque, and a weight directly below the pinch needs none."""
+    up = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
+    beside, scale = [0.0, offset, 0.0], 10.0
+    expected = scale * offset / math.sqrt(1.0 + (scale * offset) ** 2)
+    assert cone_distance(wall_pinch_wrenches(beside, 0.0, scale), up) == pytest.approx(expected, abs=1e-9)
+    assert cone_distance(wall_pinch_wrenches(beside, 0.005, scale), up) == pytest.approx(0.0, abs=1e-9)
+    assert cone_distance(wall_pinch_wrenches([0.0, 0.0, -0.05], 0.0, scale), up) == pytest.approx(0.0, abs=1e-9)
+
+
 # --- bad input ----------------------------------------------------------------------------------------
 
 
@@ -623,6 +679,8 @@ def test_merge_contacts_without_neighbours_is_the_identity() -> None:
         (lambda: grasp_wrenches(np.zeros((2, 3)), np.ones((2, 3)), 0.5, ORIGIN, 1.0, torsion=[0.1] * 3), "torsion"),
         (lambda: epsilon(np.zeros((2, 3)), np.ones((2, 3)), 0.5, ORIGIN, 1.0, torsion=np.nan), "torsion"),
         (lambda: epsilon_from_wrenches(np.eye(3), method="lp"), "method"),
+        (lambda: cone_distance(np.eye(3), np.zeros(3)), "wrench"),
+        (lambda: cone_distance(np.eye(3), np.ones(2)), "wrench"),
     ],
 )
 def test_bad_input_names_the_field(call, field: str) -> None:
