@@ -1,14 +1,19 @@
 """The kinematic grasp model: known answers (a pinch on a thin wall, a miss), GraspIt!'s stopping rule, that
-it leaves the simulator untouched, and (slow) that its top band finds rim grasps on the bundled objects."""
+it leaves the simulator untouched, its lift check, and (slow) that its top band finds rim grasps on the
+bundled objects."""
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 from test_sim import PALM_DOWN, box_object
 
 from quatgrasp.sim import GraspSimulator, SimSettings, load_gripper
-from quatgrasp.sim.kinematic import PINCH_SCORE, REACH_M, ALIGNMENT_WEIGHT_M, KinematicModel
+import quatgrasp
+from quatgrasp.quality import cone_distance, grasp_wrenches
+from quatgrasp.sim.kinematic import (ALIGNMENT_WEIGHT_M, LIFT_SHORTFALL, PINCH_SCORE, REACH_M, WEAK_SCORE,
+                                     KinematicModel)
 from tests.record_helpers import logged
 
 
@@ -81,6 +86,50 @@ def test_the_model_is_deterministic_and_pure(model):
     assert (first.score, first.band, first.finger_joints) == (again.score, again.band, again.finger_joints)
 
 
+def test_a_pinch_above_the_walls_centre_of_mass_lifts_it(wall):
+    """The wall pinched at its top edge, right above its centre of mass: the upward force there is in the
+    contacts' cone, so the lift check keeps the pinch, and its answer is the plain model's."""
+    plain = wall.kinematic_model().evaluate((0.0, 0.0, 0.075), PALM_DOWN)
+    lifted = wall.kinematic_model(lift=True).evaluate((0.0, 0.0, 0.075), PALM_DOWN)
+    assert lifted.band == "pinch" and lifted.lift_shortfall == pytest.approx(0.0, abs=1e-9)
+    assert (lifted.score, lifted.epsilon) == (plain.score, plain.epsilon) and np.isnan(plain.lift_shortfall)
+
+
+def test_the_lift_check_demotes_a_pans_weak_pinches_and_changes_nothing_else():
+    """On a pan's rim (pan_medium, rim point 3), free orientations drawn at random: where the plain model
+    answers a pinch, the lift check keeps it when the weight's upward force is within LIFT_SHORTFALL of the
+    contacts' cone, and scores it weak (2.5 + (1 - shortfall) / 2) otherwise; every other answer is the plain
+    model's. The shortfall is the cone distance of the pinch's own wrenches; both kinds occur."""
+    problem = quatgrasp.grasp_problem("configs/pan_medium.yaml", rim=3)
+    simulator = problem.simulator
+    plain, lifted = simulator.kinematic_model(), simulator.kinematic_model(lift=True)
+    rest = np.empty(9)
+    mujoco.mju_quat2Mat(rest, simulator._object_rest[3:7])
+    up = np.concatenate([rest.reshape(3, 3).T @ [0.0, 0.0, 1.0], np.zeros(3)])
+    rotations = np.random.default_rng(5).normal(size=(3000, 4))
+    kinds = set()
+    for q in rotations / np.linalg.norm(rotations, axis=1, keepdims=True):
+        if problem.precheck(q) is not None:
+            continue
+        before, after = plain.evaluate(problem.rim_point, q), lifted.evaluate(problem.rim_point, q)
+        if before.band != "pinch":
+            assert (after.band, after.score) == (before.band, before.score) and np.isnan(after.lift_shortfall)
+            continue
+        points, normals, mu, torsion = after.contacts
+        settings = simulator.settings
+        wrenches = grasp_wrenches(points, normals, mu, simulator._center, simulator._torque_scale,
+                                  settings.cone_edges, torsion)
+        assert after.lift_shortfall == pytest.approx(cone_distance(wrenches, up), abs=1e-9)
+        if after.lift_shortfall <= LIFT_SHORTFALL:
+            assert (after.band, after.score) == ("pinch", before.score)
+        else:
+            assert after.band == "weak"
+            assert after.score == pytest.approx(WEAK_SCORE + 0.5 * (1.0 - after.lift_shortfall))
+            assert WEAK_SCORE <= after.score < PINCH_SCORE
+        kinds.add(after.band)
+    assert kinds == {"pinch", "weak"}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["goblet_tall", "pan_medium", "mug"])
 def test_its_top_band_holds_rim_grasps_at_four_times_the_base_rate(name):
@@ -113,5 +162,7 @@ def test_the_kinematic_bench_ranks_and_times_the_model(tmp_path):
     (row,) = json.loads((tmp_path / "kinematic.json").read_text())["objects"]
     assert row["object"] == "goblet_tall" and 0 < row["free_orientations"] <= 5 * 12
     assert 0.0 < row["cost_ratio"] < 1.0 and row["model_ms"] > 0
+    assert 0.0 <= row["lift_pinch_share"] <= row["pinch_share"]  # the lift check only ever demotes a pinch
+    assert "with the lift check: pinch band" in result.output
     bad = CliRunner().invoke(app, ["bench", "--kinematic", "--objects", "teapot", "--out", str(tmp_path)])
     assert bad.exit_code == 2 and "--objects: not bundled: teapot" in bad.output

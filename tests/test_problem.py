@@ -67,6 +67,11 @@ def test_screen_and_guide_are_the_runs(problem) -> None:
     unguided = quatgrasp.grasp_problem(EXAMPLE, rim=1, overrides=[*SMALL, "optimizer.guide=none"],
                                        simulator=problem.simulator)
     assert unguided.guide() is None and unguided.maximize(budget=4).nguided == 0
+    lifting = quatgrasp.grasp_problem(EXAMPLE, rim=1, overrides=[*SMALL, "optimizer.guide=kinematic-lift"],
+                                      simulator=problem.simulator)
+    assert lifting.guide() is not None and lifting.maximize(budget=4).nguided > 0
+    assert np.isnan(problem.kinematic(q).lift_shortfall)  # the plain model does not check the lift
+    assert lifting.kinematic(q).band != "pinch" or np.isfinite(lifting.kinematic(q).lift_shortfall)
 
 
 def test_changes_replace_the_configs_search_settings(problem) -> None:
@@ -107,7 +112,7 @@ def test_a_scene_without_a_kinematic_model_is_searched_unguided(problem) -> None
         def __init__(self, simulator):
             self.simulator = simulator
 
-        def kinematic_model(self):
+        def kinematic_model(self, lift=False):
             return None
 
         def __getattr__(self, name):

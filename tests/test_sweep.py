@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from quatgrasp.errors import InputError
+from quatgrasp.resources import configs_dir
 from quatgrasp.experiment.config import apply_overrides
 from quatgrasp.experiment.log import read_evaluations, read_kinematic, read_answers
 from quatgrasp.experiment.summary import summarize_rim_point
@@ -448,3 +449,22 @@ def test_a_sweep_refuses_run_folders_of_another_results_version_before_writing(t
     else:                                                                 # its log still says which version
         assert again.exit_code == 2 and "summary.json says 1" in again.output
         assert f"evaluations.mcap says {RESULTS_VERSION}" in again.output
+
+
+@pytest.mark.parametrize("name", sorted(path.stem for path in (configs_dir() / "sweeps").glob("*.yaml")))
+def test_every_bundled_sweep_file_plans_its_runs(name: str):
+    """A bundled sweep file whose keys or values went stale would fail only when someone runs it: each one
+    must expand to runs of valid configs with distinct folders."""
+    runs = load_sweep(configs_dir() / "sweeps" / f"{name}.yaml").runs
+    assert runs and len({run.name for run in runs}) == len(runs)
+
+
+def test_the_fourth_splits_partial_sweeps_are_runs_of_the_full_one():
+    """fourth_core and fourth_peers are parts of fourth.yaml: the same folders, so the full sweep resumes from
+    them (fourth_lift adds a method of its own to the same folder)."""
+    full = {run.name for run in load_sweep(configs_dir() / "sweeps" / "fourth.yaml").runs}
+    for part in ("fourth_core", "fourth_peers"):
+        names = {run.name for run in load_sweep(configs_dir() / "sweeps" / f"{part}.yaml").runs}
+        assert names <= full, f"{part}: {sorted(names - full)[:3]}"
+    lift = load_sweep(configs_dir() / "sweeps" / "fourth_lift.yaml")
+    assert lift.name == "fourth" and not {run.name for run in lift.runs} & full

@@ -213,6 +213,9 @@ def kinematic_command(out: Path, objects: list[str] | None, draws: int) -> None:
                    f"top {TOP_SHARE:.0%} {row['top_rate']:6.1%} ({row['top_ratio']:.1f}x); pinch band "
                    f"{row['pinch_share']:5.1%} of them, {row['pinch_rate']:6.1%} rim grasps; AUC {row['auc']:.2f}; "
                    f"{row['model_ms']:.2f} ms against {row['simulation_ms']:.1f} ms CPU ({row['cost_ratio']:.3f}x)")
+        typer.echo(f"  {'':12s} with the lift check: pinch band {row['lift_pinch_share']:5.1%}, "
+                   f"{row['lift_pinch_rate']:6.1%} rim grasps; top {TOP_SHARE:.0%} {row['lift_top_rate']:6.1%} "
+                   f"({row['lift_top_ratio']:.1f}x); AUC {row['lift_auc']:.2f}")
     out.mkdir(parents=True, exist_ok=True)
     (out / "kinematic.json").write_text(json.dumps({"draws": draws, "machine": machine, "objects": rows}, indent=1))
     typer.echo(str(out / "kinematic.json"))

@@ -4,7 +4,9 @@ On each bundled object's own config (its rim points), uniform orientations whose
 put to the kinematic model and simulated. Measured per object: the rim-grasp base rate (a simulated grasp of
 objective >= 3), the rim-grasp rate among the model's top 5 % and in its pinch band (score >= 3), the AUC
 of the model's score for "becomes a rim grasp" (Mann-Whitney, ties halved), and the CPU time of a model
-evaluation against a simulated grasp's (process time, one process: a ratio taken in one sitting).
+evaluation against a simulated grasp's (process time, one process: a ratio taken in one sitting). The same
+figures of the model with its lift check (`lift_*`: `optimizer.guide: kinematic-lift`) come from the same
+orientations.
 """
 
 from __future__ import annotations
@@ -43,11 +45,11 @@ def measure_object(name: str, draws: int = 1200, seed: int = 7) -> dict[str, Any
 
     config = load_config(configs_dir() / f"{name}.yaml").resolved()
     simulator = GraspSimulator.from_config(config)
-    model = simulator.kinematic_model()
+    model, lifting = simulator.kinematic_model(), simulator.kinematic_model(lift=True)
     if model is None:
         raise RuntimeError(f"{name}: the gripper's free closing is unstable, so there is no kinematic model")
     rng = np.random.default_rng(seed)
-    scores, rim, model_s, sim_s = [], [], 0.0, 0.0
+    scores, lift_scores, rim, model_s, sim_s = [], [], [], 0.0, 0.0
     for point in rim_points_from_config(config["rim_points"], simulator.obj):
         for q in random_quaternions(draws, rng):
             if not simulator.precheck(point, q).free:
@@ -55,19 +57,29 @@ def measure_object(name: str, draws: int = 1200, seed: int = 7) -> dict[str, Any
             tic = time.process_time()
             scores.append(model.evaluate(point, q).score)
             model_s += time.process_time() - tic
+            lift_scores.append(lifting.evaluate(point, q).score)
             tic = time.process_time()
             rim.append(simulator.evaluate(point, q).objective >= 3.0)
             sim_s += time.process_time() - tic
-    score, positive = np.array(scores), np.array(rim, dtype=bool)
+    positive = np.array(rim, dtype=bool)
+    base = float(positive.mean()) if len(positive) else float("nan")
+    row = {"object": name, "free_orientations": len(positive), "rim_grasps": int(positive.sum()), "base_rate": base}
+    for prefix, values in (("", scores), ("lift_", lift_scores)):
+        row.update({prefix + key: value for key, value in _ranking(np.array(values), positive, base).items()})
+    return {**row, "model_ms": 1e3 * model_s / max(1, len(positive)),
+            "simulation_ms": 1e3 * sim_s / max(1, len(positive)),
+            "cost_ratio": model_s / sim_s if sim_s else float("nan")}
+
+
+def _ranking(score: np.ndarray, positive: np.ndarray, base: float) -> dict[str, float]:
+    """How well `score` ranks the rim grasps `positive`: its top 5 %, its pinch band (score >= 3), its AUC."""
     top = np.argsort(-score, kind="stable")[: max(1, int(len(score) * TOP_SHARE))]
     pinch = score >= 3.0
-    base = float(positive.mean()) if len(positive) else float("nan")
-    return {"object": name, "free_orientations": len(score), "rim_grasps": int(positive.sum()),
-            "base_rate": base, "top_rate": float(positive[top].mean()) if len(top) else float("nan"),
+    return {"top_rate": float(positive[top].mean()) if len(top) else float("nan"),
             "top_ratio": float(positive[top].mean() / base) if base > 0 else float("nan"),
-            "pinch_share": float(pinch.mean()), "pinch_rate": float(positive[pinch].mean()) if pinch.any() else 0.0,
-            "auc": auc(score, positive), "model_ms": 1e3 * model_s / max(1, len(score)),
-            "simulation_ms": 1e3 * sim_s / max(1, len(score)), "cost_ratio": model_s / sim_s if sim_s else float("nan")}
+            "pinch_share": float(pinch.mean()) if len(pinch) else float("nan"),
+            "pinch_rate": float(positive[pinch].mean()) if pinch.any() else 0.0,
+            "auc": auc(score, positive)}
 
 
 def kinematic_bench(objects: Sequence[str] = DEFAULT_OBJECTS, draws: int = 1200, seed: int = 7) -> list[dict[str, Any]]:

@@ -133,7 +133,8 @@ class OptimizerConfig(_Section):
     pins every setting. `screen` answers orientations whose open hand already collides without simulating
     or spending budget; `batch` is how many orientations the optimiser proposes at a time; `guide`
     `kinematic` puts every orientation the screen lets through to the kinematic grasp model first
-    (`quatgrasp.sim.kinematic`) and simulates it only where the model (`guide_options`) says so.
+    (`quatgrasp.sim.kinematic`) and simulates it only where the model (`guide_options`) says so;
+    `kinematic-lift` does the same with a model whose pinches must also hold the object's weight.
     """
 
     method: str = "bamsoo"
@@ -141,7 +142,7 @@ class OptimizerConfig(_Section):
     seed: int = Field(0, ge=0)
     screen: bool = True
     batch: int = Field(1, ge=1, le=1024)
-    guide: Literal["kinematic", "none"] = "kinematic"
+    guide: Literal["kinematic", "kinematic-lift", "none"] = "kinematic"
     guide_options: GuideOptions = Field(default_factory=lambda: GuideOptions())
     options: dict[str, Any] = Field(default_factory=dict, validate_default=True)
 

@@ -68,10 +68,14 @@ class GraspProblem:
         """The kinematic grasp model's answer at q (`quatgrasp.sim.kinematic.KinematicGrasp`): about a
         twentieth of a simulation's cost. RuntimeError where the scene has no model (its free closing is
         unstable, so there is nothing to walk; `guide()` is then None)."""
-        model = self.simulator.kinematic_model()
+        model = self._kinematic_model()
         if model is None:
             raise RuntimeError("this scene has no kinematic grasp model: the fingers' free closing is unstable")
         return model.evaluate(self.rim_point, np.asarray(q, dtype=float))
+
+    def _kinematic_model(self):
+        """The simulator's kinematic model of the config's guide (`kinematic-lift`: the one checking the lift)."""
+        return self.simulator.kinematic_model(lift=self.config["optimizer"]["guide"] == "kinematic-lift")
 
     def model(self, q: np.ndarray) -> float:
         """The kinematic model's score at q, on the scale of f's bands."""
@@ -84,7 +88,7 @@ class GraspProblem:
         from quatgrasp.optim import Guide, GuideSettings
 
         settings = self.config["optimizer"]
-        if settings["guide"] != "kinematic" or self.simulator.kinematic_model() is None:
+        if settings["guide"] == "none" or self._kinematic_model() is None:
             return None
         return Guide(model or self.model, GuideSettings(**settings["guide_options"]))
 

@@ -220,7 +220,7 @@ class GraspSimulator:
         self._hand_obstacle_pairs = self._pair_table(idx.is_object_geom | idx.is_table_geom)
         self._object_rest = self._settle_object()
         self._free_close = self._record_free_close()
-        self._kinematic: Any = None
+        self._kinematic: dict[bool, Any] = {}  # lift -> its kinematic model (False: none can be built)
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any], grasp_object=None, **hooks: Any) -> GraspSimulator:
@@ -426,14 +426,16 @@ class GraspSimulator:
             raise InputError(f"stage: expected one of {', '.join(STAGES)}, got {stage!r}")
         return self._episode(rim_point, q, capture=stage).captured
 
-    def kinematic_model(self) -> Any:
-        """This scene's kinematic grasp model (`quatgrasp.sim.kinematic.KinematicModel`), built on first use;
-        None where the free closing is unstable (there is then nothing to walk)."""
-        if self._kinematic is None:
+    def kinematic_model(self, lift: bool = False) -> Any:
+        """This scene's kinematic grasp model (`quatgrasp.sim.kinematic.KinematicModel`, checking that a pinch
+        can hold the object's weight with `lift`), built on first use; None where the free closing is
+        unstable (there is then nothing to walk)."""
+        lift = bool(lift)
+        if lift not in self._kinematic:
             from quatgrasp.sim.kinematic import KinematicModel
 
-            self._kinematic = KinematicModel(self) if self._free_close is not None else False
-        return self._kinematic or None
+            self._kinematic[lift] = KinematicModel(self, lift=lift) if self._free_close is not None else False
+        return self._kinematic[lift] or None
 
     def contact_depth(self) -> float:
         """The deepest hand-object penetration (m) among the current contacts, 0 without any: what a step

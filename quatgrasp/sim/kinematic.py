@@ -7,6 +7,8 @@ it, the other joints close on. The object does not move. The touching contacts a
 scores them (merged, soft-finger GWS epsilon) and the outcome is put in bands like the objective's:
 
     two or more fingers touch, every contact within the rim radius   3 + g(eps)               [3, 4)
+      (with `lift`: and the pinch can hold the object's weight)
+    with `lift`, a local pinch that cannot hold the weight          2.5 + (1 - r) / 2          [2.5, 3)   r: lift shortfall
     two or more fingers touch, not local                           2 + (1 - tanh(x / 5 cm)) / 2   x: distance beyond the rim radius
     one finger touches                                            1 + (1 - tanh(E / 5 cm)) / 2   E: energy of the nearest other finger
     no finger touches                                                -tanh(E / 5 cm)          (-1, 0]    E: mean energy of the fingers
@@ -14,6 +16,12 @@ scores them (merged, soft-finger GWS epsilon) and the outcome is put in bands li
 with g the objective's epsilon band and E a finger pad's contact energy after GraspIt!'s contactEnergy: its
 distance to the object plus 5 cm per unit of misalignment (1 - cos of the angle between the pad's closing
 direction and the direction to the surface). So the score points somewhere even where nothing touches.
+
+With `lift` (`optimizer.guide: kinematic-lift`) a pinch must also hold the object's weight: the lift
+shortfall r is the distance from the pure upward force at the centre of mass to the cone of the pinch's
+contact wrenches (`quatgrasp.quality.cone_distance`; 0 when the contacts can produce it). A pinch with r above
+`LIFT_SHORTFALL` is a "weak" pinch, graded by r below the pinch band. On heavy objects held far from their
+centre of mass (pans) most kinematic pinches are weak ones that pivot or slip on the lift (docs/kinematic.md).
 
 What it cannot see: the object moving. A first finger that shoves the object into the second, a wrap that
 holds only because the object rotates into the hand, a slip or a drop on the lift; its top band is a
@@ -31,16 +39,20 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from quatgrasp.quality import epsilon as gws_epsilon
-from quatgrasp.quality import merge_contacts
+from quatgrasp.quality import cone_distance, grasp_wrenches, merge_contacts
+from quatgrasp.quality import epsilon_from_wrenches
 from quatgrasp.sim.objective import band
 from quatgrasp.sim.grasp import GraspSimulator, checked_pose, object_frame_contacts
 
 #: Score bands: the lower edge of a kinematic pinch at the rim point (two fingers, local), a wide pinch, one
 #: finger touching; below 0 nothing touches.
 PINCH_SCORE = 3.0
+WEAK_SCORE = 2.5
 WIDE_SCORE = 2.0
 TOUCH_SCORE = 1.0
+#: With `lift`: the largest lift shortfall of a pinch (the sine of the upward force's angle to the contact
+#: wrenches' cone, about 11.5 degrees); chosen on the development objects (docs/kinematic.md).
+LIFT_SHORTFALL = 0.2
 #: Length scales of the graded terms (m), and GraspIt!'s 50 mm of energy per unit of misalignment.
 DISTANCE_SCALE_M = 0.05
 ALIGNMENT_WEIGHT_M = 0.05
@@ -58,9 +70,10 @@ MOVING_JOINT = 1e-3
 
 @dataclass(frozen=True)
 class KinematicGrasp:
-    """The kinematic model's answer at one pose: its graded `score`, its `band` ("pinch", "wide", "touch",
-    "reach"), how many fingers touch the object, whether every contact is local, the contacts' epsilon (NaN
-    where not scored: below the pinch band), the merged contacts (object frame), the closed finger joints,
+    """The kinematic model's answer at one pose: its graded `score`, its `band` ("pinch", "weak", "wide",
+    "touch", "reach"), how many fingers touch the object, whether every contact is local, the contacts'
+    epsilon (NaN where not scored: below the pinch band), the lift shortfall (NaN unless the model checks
+    the lift and the grasp is a local pinch), the merged contacts (object frame), the closed finger joints,
     the energy term of the fingers that do not touch (m), and its cost in collision passes and seconds."""
 
     score: float
@@ -74,6 +87,7 @@ class KinematicGrasp:
     finger_joints: dict[str, float] = field(repr=False)
     passes: int = 0
     wall_time_s: float = 0.0
+    lift_shortfall: float = math.nan
 
 
 class KinematicModel:
@@ -88,14 +102,16 @@ class KinematicModel:
     margin) do not overlap: such a pair counts as at the margin, so a link grazing a surface can be stepped a
     few millimetres into it before it stops, as a compliant pad would be pressed in (measured: this ranks
     the simulated outcomes better, AUC 0.88 against 0.84 on the example, at two thirds of the passes).
+    `lift` also asks of every local pinch whether it can hold the object's weight (the module docstring).
     """
 
-    def __init__(self, simulator: GraspSimulator, walk_margin: float = 0.05, min_jump: int = 8) -> None:
+    def __init__(self, simulator: GraspSimulator, walk_margin: float = 0.05, min_jump: int = 8,
+                 lift: bool = False) -> None:
         free = simulator._free_close
         if free is None:
             raise ValueError("the gripper's free closing is unstable: there is nothing to walk")
         self.simulator = simulator
-        self.walk_margin, self.min_jump = float(walk_margin), int(min_jump)
+        self.walk_margin, self.min_jump, self.lift = float(walk_margin), int(min_jump), bool(lift)
         sim_model, idx = simulator.model, simulator.index
         self._free = free.qpos
         self._finger_qpos = np.asarray(idx.finger_qpos)
@@ -146,6 +162,12 @@ class KinematicModel:
         self._cone_edges, self._merge_tol = settings.cone_edges, settings.contact_merge_tol
         self._center, self._torque_scale = simulator._center, simulator._torque_scale
         self._rest = simulator._object_rest
+        # the pure upward force at the centre of mass, in the object's frame at its rest pose: the wrench
+        # that holds the object's weight (None without gravity: every pinch holds)
+        rest_matrix = _matrix(np.asarray(self._rest[3:7], dtype=float))
+        gravity = np.asarray(sim_model.opt.gravity, dtype=float)
+        self._lift_wrench = (np.concatenate([-(rest_matrix.T @ gravity), np.zeros(3)])
+                             if np.any(gravity) else None)
         self._names = idx.finger_joint_names
         self._columns = np.arange(joints)
         self._is_pad_row = np.zeros(len(self._geoms) + 1, dtype=bool)  # index -1 (not a closing geom): False
@@ -278,7 +300,7 @@ class KinematicModel:
         else:  # one finger short: the nearest other; none touching: all of them
             energy = float(missing.min()) if fingers else float(missing.mean())
         points, normals, mu, torsion = self._object_contacts(hits)
-        rim_distance, local, eps = math.nan, False, math.nan
+        rim_distance, local, eps, shortfall = math.nan, False, math.nan, math.nan
         if len(points):
             offsets = points - rim
             rim_distance = math.sqrt(float(np.einsum("ij,ij->i", offsets, offsets).max()))
@@ -286,8 +308,14 @@ class KinematicModel:
         if fingers >= 2 and local:  # scored as the simulator scores it: merged contacts, soft-finger epsilon
             points, normals, mu, torsion = merge_contacts(points, normals, mu, self._merge_tol, torsion=torsion)
             rim_distance = float(np.linalg.norm(points - rim, axis=1).max())
-            eps = float(gws_epsilon(points, normals, mu, self._center, self._torque_scale, self._cone_edges, torsion))
+            wrenches = grasp_wrenches(points, normals, mu, self._center, self._torque_scale, self._cone_edges,
+                                      torsion)
+            eps = float(epsilon_from_wrenches(wrenches))
             score, kind = PINCH_SCORE + float(band(eps)), "pinch"
+            if self.lift and self._lift_wrench is not None:
+                shortfall = cone_distance(wrenches, self._lift_wrench)
+                if shortfall > LIFT_SHORTFALL:
+                    score, kind = WEAK_SCORE + 0.5 * (1.0 - shortfall), "weak"
         elif fingers >= 2:
             excess = rim_distance - (self._rim_radius or 0.0)
             score, kind = WIDE_SCORE + 0.5 * (1.0 - math.tanh(excess / DISTANCE_SCALE_M)), "wide"
@@ -297,7 +325,7 @@ class KinematicModel:
             score, kind = -math.tanh(energy / DISTANCE_SCALE_M), "reach"
         return KinematicGrasp(score=score, band=kind, fingers=fingers, rim_local=bool(local), epsilon=eps,
                               rim_distance=rim_distance, energy=energy, contacts=(points, normals, mu, torsion),
-                              finger_joints=joints, passes=passes)
+                              finger_joints=joints, passes=passes, lift_shortfall=shortfall)
 
     def _object_contacts(self, hits: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The hand-object contacts `hits` (indices) in the object frame, as the simulator reads them: points,
