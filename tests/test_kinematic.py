@@ -12,8 +12,8 @@ from test_sim import PALM_DOWN, box_object
 from quatgrasp.sim import GraspSimulator, SimSettings, load_gripper
 import quatgrasp
 from quatgrasp.quality import cone_distance, grasp_wrenches
-from quatgrasp.sim.kinematic import (ALIGNMENT_WEIGHT_M, LIFT_SHORTFALL, PINCH_SCORE, REACH_M, WEAK_SCORE,
-                                     KinematicModel)
+from quatgrasp.sim.kinematic import (ALIGNMENT_WEIGHT_M, LIFT_SHORTFALL, LIFT_TORQUE_NM, PINCH_SCORE, REACH_M,
+                                     WEAK_SCORE, KinematicModel)
 from tests.record_helpers import logged
 
 
@@ -86,23 +86,28 @@ def test_the_model_is_deterministic_and_pure(model):
     assert (first.score, first.band, first.finger_joints) == (again.score, again.band, again.finger_joints)
 
 
-def test_a_pinch_above_the_walls_centre_of_mass_lifts_it(wall):
-    """The wall pinched at its top edge, right above its centre of mass: the upward force there is in the
-    contacts' cone, so the lift check keeps the pinch, and its answer is the plain model's."""
+def test_the_weights_torque_about_a_rim_point_and_no_check_below_it(wall):
+    """The 100 g wall's weight has no torque about a point above its centre of mass and m g d at a point d
+    along it; below LIFT_TORQUE_NM the lift check is not made, and the answer is the plain model's."""
+    lifting = wall.kinematic_model(lift=True)
+    assert lifting.weight_torque((0.0, 0.0, 0.075)) == pytest.approx(0.0, abs=1e-12)
+    assert lifting.weight_torque((0.02, 0.0, 0.075)) == pytest.approx(0.1 * 9.81 * 0.02, rel=1e-6)
+    assert lifting.weight_torque((0.02, 0.0, 0.075)) < LIFT_TORQUE_NM
     plain = wall.kinematic_model().evaluate((0.0, 0.0, 0.075), PALM_DOWN)
-    lifted = wall.kinematic_model(lift=True).evaluate((0.0, 0.0, 0.075), PALM_DOWN)
-    assert lifted.band == "pinch" and lifted.lift_shortfall == pytest.approx(0.0, abs=1e-9)
-    assert (lifted.score, lifted.epsilon) == (plain.score, plain.epsilon) and np.isnan(plain.lift_shortfall)
+    lifted = lifting.evaluate((0.0, 0.0, 0.075), PALM_DOWN)
+    assert lifted.band == "pinch" and np.isnan(lifted.lift_shortfall) and np.isnan(plain.lift_shortfall)
+    assert (lifted.score, lifted.epsilon) == (plain.score, plain.epsilon)
 
 
 def test_the_lift_check_demotes_a_pans_weak_pinches_and_changes_nothing_else():
-    """On a pan's rim (pan_medium, rim point 3), free orientations drawn at random: where the plain model
-    answers a pinch, the lift check keeps it when the weight's upward force is within LIFT_SHORTFALL of the
+    """On a pan's rim (pan_medium, rim point 3, where the weight's torque is above LIFT_TORQUE_NM), free
+    orientations drawn at random: where the plain model answers a pinch, the lift check keeps it when the weight's upward force is within LIFT_SHORTFALL of the
     contacts' cone, and scores it weak (2.5 + (1 - shortfall) / 2) otherwise; every other answer is the plain
     model's. The shortfall is the cone distance of the pinch's own wrenches; both kinds occur."""
     problem = quatgrasp.grasp_problem("configs/pan_medium.yaml", rim=3)
     simulator = problem.simulator
     plain, lifted = simulator.kinematic_model(), simulator.kinematic_model(lift=True)
+    assert lifted.weight_torque(problem.rim_point) > LIFT_TORQUE_NM
     rest = np.empty(9)
     mujoco.mju_quat2Mat(rest, simulator._object_rest[3:7])
     up = np.concatenate([rest.reshape(3, 3).T @ [0.0, 0.0, 1.0], np.zeros(3)])

@@ -17,11 +17,13 @@ with g the objective's epsilon band and E a finger pad's contact energy after Gr
 distance to the object plus 5 cm per unit of misalignment (1 - cos of the angle between the pad's closing
 direction and the direction to the surface). So the score points somewhere even where nothing touches.
 
-With `lift` (`optimizer.guide: kinematic-lift`) a pinch must also hold the object's weight: the lift
-shortfall r is the distance from the pure upward force at the centre of mass to the cone of the pinch's
-contact wrenches (`quatgrasp.quality.cone_distance`; 0 when the contacts can produce it). A pinch with r above
-`LIFT_SHORTFALL` is a "weak" pinch, graded by r below the pinch band. On heavy objects held far from their
-centre of mass (pans) most kinematic pinches are weak ones that pivot or slip on the lift (docs/kinematic.md).
+With `lift` (`optimizer.guide: kinematic-lift`) a pinch must also hold the object's weight where the weight
+twists it: at a rim point where the weight's torque (mass x g x the horizontal distance from the rim point
+to the centre of mass) reaches `LIFT_TORQUE_NM`, the lift shortfall r is the distance from the pure upward
+force at the centre of mass to the cone of the pinch's contact wrenches (`quatgrasp.quality.cone_distance`;
+0 when the contacts can produce it), and a pinch with r above `LIFT_SHORTFALL` is a "weak" pinch, graded by
+r below the pinch band. On pans most kinematic pinches are weak ones that pivot or slip on the lift; on
+light objects the check is not made, because it would turn away pinches that hold (docs/kinematic.md).
 
 What it cannot see: the object moving. A first finger that shoves the object into the second, a wrap that
 holds only because the object rotates into the hand, a slip or a drop on the lift; its top band is a
@@ -53,6 +55,10 @@ TOUCH_SCORE = 1.0
 #: With `lift`: the largest lift shortfall of a pinch (the sine of the upward force's angle to the contact
 #: wrenches' cone, about 11.5 degrees); chosen on the development objects (docs/kinematic.md).
 LIFT_SHORTFALL = 0.2
+#: With `lift`: the weight's torque about the rim point (N m) from which a pinch is checked: about what a
+#: two-pad pinch's friction couple across a pan's wall resists (docs/pans.md); the development objects put
+#: it between 0.019 (the mug and goblet) and 0.095 (the pans).
+LIFT_TORQUE_NM = 0.05
 #: Length scales of the graded terms (m), and GraspIt!'s 50 mm of energy per unit of misalignment.
 DISTANCE_SCALE_M = 0.05
 ALIGNMENT_WEIGHT_M = 0.05
@@ -168,6 +174,7 @@ class KinematicModel:
         gravity = np.asarray(sim_model.opt.gravity, dtype=float)
         self._lift_wrench = (np.concatenate([-(rest_matrix.T @ gravity), np.zeros(3)])
                              if np.any(gravity) else None)
+        self._weight_n = float(np.linalg.norm(gravity)) * float(sim_model.body_mass[idx.object_body])
         self._names = idx.finger_joint_names
         self._columns = np.arange(joints)
         self._is_pad_row = np.zeros(len(self._geoms) + 1, dtype=bool)  # index -1 (not a closing geom): False
@@ -312,7 +319,7 @@ class KinematicModel:
                                       torsion)
             eps = float(epsilon_from_wrenches(wrenches))
             score, kind = PINCH_SCORE + float(band(eps)), "pinch"
-            if self.lift and self._lift_wrench is not None:
+            if self.lift and self._lift_wrench is not None and self.weight_torque(rim) >= LIFT_TORQUE_NM:
                 shortfall = cone_distance(wrenches, self._lift_wrench)
                 if shortfall > LIFT_SHORTFALL:
                     score, kind = WEAK_SCORE + 0.5 * (1.0 - shortfall), "weak"
@@ -326,6 +333,15 @@ class KinematicModel:
         return KinematicGrasp(score=score, band=kind, fingers=fingers, rim_local=bool(local), epsilon=eps,
                               rim_distance=rim_distance, energy=energy, contacts=(points, normals, mu, torsion),
                               finger_joints=joints, passes=passes, lift_shortfall=shortfall)
+
+    def weight_torque(self, rim_point) -> float:
+        """The object's weight's torque about `rim_point` (object frame; N m): mass x g x the horizontal
+        distance from it to the centre of mass at the rest pose, what a pinch there must resist on the lift."""
+        if self._lift_wrench is None:
+            return 0.0
+        up = self._lift_wrench[:3] / np.linalg.norm(self._lift_wrench[:3])
+        lever = np.asarray(rim_point, dtype=float) - self._center
+        return self._weight_n * float(np.linalg.norm(lever - (lever @ up) * up))
 
     def _object_contacts(self, hits: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The hand-object contacts `hits` (indices) in the object frame, as the simulator reads them: points,
