@@ -136,6 +136,24 @@ def test_the_lift_check_demotes_a_pans_weak_pinches_and_changes_nothing_else():
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize(("config", "overrides", "checked"), [
+    ("configs/goblet_tall.yaml", [], 0), ("configs/dev/mug_slim.yaml", [], 0), ("configs/pan_medium.yaml", [], 5),
+    ("configs/dev/pan_deep.yaml", [], 5), ("configs/goblet_balloon.yaml", ["rim_points.seed=4"], 0),
+    ("configs/goblet_coupe.yaml", ["rim_points.seed=4"], 0), ("configs/mug.yaml", ["rim_points.seed=4"], 0),
+    ("configs/bowl.yaml", ["rim_points.seed=4"], 0), ("configs/pan_small.yaml", ["rim_points.seed=4"], 3),
+    ("configs/pan_large.yaml", ["rim_points.seed=4"], 5)])
+def test_the_lift_check_applies_to_the_pans_only(config, overrides, checked):
+    """The docs and fourth_lift.yaml say where the lift check is made: at the rim points (the development
+    objects' own, the fourth test split's) whose weight torque reaches LIFT_TORQUE_NM, which are the pans'."""
+    simulator, torques = None, []
+    for rim in range(5):
+        problem = quatgrasp.grasp_problem(config, rim=rim, overrides=overrides, simulator=simulator)
+        simulator = problem.simulator
+        torques.append(simulator.kinematic_model(lift=True).weight_torque(problem.rim_point))
+    assert sum(torque >= LIFT_TORQUE_NM for torque in torques) == checked, torques
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["goblet_tall", "pan_medium", "mug"])
 def test_its_top_band_holds_rim_grasps_at_four_times_the_base_rate(name):
     """On a bundled object's own rim points, uniformly drawn free orientations: the share of rim grasps
