@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import types
 import typing
 from collections.abc import Mapping, Sequence
@@ -94,7 +95,10 @@ class Record:
         for name, _encode, decode, _omit, default in cls._fields():
             if name in data:
                 value = data[name]
-                values[name] = decode(value) if value is not None else _decode_none(decode, name, cls)
+                try:
+                    values[name] = decode(value) if value is not None else _decode_none(decode, name, cls)
+                except (TypeError, ValueError) as error:
+                    raise InputError(f"{cls.SCHEMA_NAME or cls.__name__}: field '{name}': {error}") from None
             elif default is dataclasses.MISSING:
                 raise InputError(f"{cls.SCHEMA_NAME or cls.__name__}: missing field '{name}'")
         unknown = set(data) - {name for name, *_ in cls._fields()}
@@ -125,7 +129,7 @@ class Record:
 
 def _decode_none(decode: Any, name: str, cls: type) -> Any:
     """What a JSON null reads as: NaN for a float, None where the type allows it."""
-    if decode is float:
+    if decode is _read_float:
         return math.nan
     if getattr(decode, "optional", False):
         return None
@@ -139,6 +143,30 @@ def _optional(decode: Any) -> Any:
     return read
 
 
+def _strict(kind: type) -> Any:
+    """The JSON reader of a scalar: the value as `kind`, or TypeError when JSON holds another type (a bool is
+    no number, a number no text), so that a damaged log says which field is wrong instead of coercing it."""
+    def read(value: Any) -> Any:
+        truth = isinstance(value, (bool, np.bool_))
+        if kind is float and isinstance(value, numbers.Real) and not truth:
+            return float(value)
+        if kind is int and isinstance(value, numbers.Integral) and not truth:
+            return int(value)
+        if (kind is bool and truth) or (kind is str and isinstance(value, str)):
+            return kind(value)
+        raise TypeError(f"expected {_JSON_TYPE_NAMES[kind]}, got {_shown(value)}")
+    return read
+
+
+_JSON_TYPE_NAMES = {float: "a number", int: "an integer", str: "text", bool: "true or false"}
+
+
+def _shown(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+_read_float = _strict(float)
+
+
 def _codec(hint: Any) -> tuple[Any, Any]:
     """(to-JSON, from-JSON) for a field type."""
     origin, args = typing.get_origin(hint), typing.get_args(hint)
@@ -147,28 +175,39 @@ def _codec(hint: Any) -> tuple[Any, Any]:
         encode, decode = _codec(inner[0])
         return (lambda value: None if value is None else encode(value)), _optional(decode)
     if hint is float:
-        return _finite_or_none, float
-    if hint in (int, str):
-        return (lambda value: value), hint
-    if hint is bool:
-        return (lambda value: value), bool
+        return _finite_or_none, _read_float
+    if hint in (int, str, bool):
+        return (lambda value: value), _strict(hint)
     if isinstance(hint, type) and issubclass(hint, Record):
         return (lambda value: value.to_dict()), hint.from_dict
     if origin is tuple:
         item = args[0]
         if item is float:
             return (lambda value: [v if math.isfinite(v) else None for v in value]), (
-                lambda value: tuple(math.nan if v is None else float(v) for v in value))
+                lambda value: tuple(math.nan if v is None else _read_float(v) for v in _json_list(value)))
         encode, decode = _codec(item)
-        return (lambda value: [encode(v) for v in value]), (lambda value: tuple(decode(v) for v in value))
+        return (lambda value: [encode(v) for v in value]), (lambda value: tuple(decode(v) for v in _json_list(value)))
     if origin is dict and args[1] is int:
-        return (lambda value: dict(value)), (lambda value: {str(k): int(v) for k, v in value.items()})
+        read_int = _strict(int)
+        return (lambda value: dict(value)), (lambda value: {str(k): read_int(v) for k, v in _json_map(value).items()})
     if origin is dict and args[1] is not float:  # text values (package versions): as they are
-        return (lambda value: dict(value)), (lambda value: {str(k): v for k, v in value.items()})
+        return (lambda value: dict(value)), (lambda value: {str(k): v for k, v in _json_map(value).items()})
     if origin is dict:
         return (lambda value: {k: _finite_or_none(v) for k, v in value.items()}), (
-            lambda value: {str(k): math.nan if v is None else float(v) for k, v in value.items()})
+            lambda value: {str(k): math.nan if v is None else _read_float(v) for k, v in _json_map(value).items()})
     raise TypeError(f"records: no JSON form for {hint!r}")
+
+
+def _json_list(value: Any) -> list[Any]:
+    if not isinstance(value, (list, tuple)):
+        raise TypeError(f"expected a list, got {_shown(value)}")
+    return value
+
+
+def _json_map(value: Any) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise TypeError(f"expected a mapping, got {_shown(value)}")
+    return value
 
 
 def _schema_of(hint: Any) -> dict[str, Any]:

@@ -1,5 +1,6 @@
-"""The typed records: outside the record module nothing reads an evaluation's fields by string key, and the
-best-known files on disk read into `BestKnownPoint` and write back as they are."""
+"""The typed records: outside the record module nothing reads an evaluation's fields by string key, the
+best-known files on disk read into `BestKnownPoint` and write back as they are, and a damaged field is an
+error naming it."""
 
 from __future__ import annotations
 
@@ -10,7 +11,9 @@ from pathlib import Path
 
 import pytest
 
+from quatgrasp.errors import InputError
 from quatgrasp.records import BestKnownPoint, EvaluationRecord
+from tests.record_helpers import evaluation
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Where the rule holds: the reports (the show command's module, report/show.py, among them) and the study.
@@ -68,3 +71,22 @@ def test_a_best_known_entry_without_r_star_has_no_robust_keys():
     assert point.to_dict() == plain
     unmeasured = {**entry, "robust_local_success": None, "robust_grasp": None, "robust_candidates": []}
     assert BestKnownPoint.from_dict(unmeasured).to_dict() == unmeasured   # R* asked for, but no rim grasp
+
+
+@pytest.mark.parametrize(("field", "damaged", "expected"), [
+    ("objective", "3.5", "expected a number"),
+    ("iteration", True, "expected an integer"),
+    ("iteration", 2.5, "expected an integer"),
+    ("rim_local", 1, "expected true or false"),
+    ("status", 7, "expected text"),
+    ("quaternion", "0.5 0.5 0.5 0.5", "expected a list"),
+    ("quaternion", [1.0, "0", 0.0, 0.0], "expected a number"),
+    ("finger_joints", [0.1, 0.2], "expected a mapping"),
+])
+def test_a_damaged_field_is_an_input_error_naming_it_not_a_coercion(field, damaged, expected):
+    """A log whose field holds the wrong JSON type (edited by hand, written by another tool) fails with the
+    field's name instead of being read as something else: bool("false") would be True, int(2.5) 2."""
+    data = evaluation().to_dict()
+    assert EvaluationRecord.from_dict(data) == evaluation()
+    with pytest.raises(InputError, match=f"field '{field}': {expected}"):
+        EvaluationRecord.from_dict({**data, field: damaged})
