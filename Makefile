@@ -68,12 +68,16 @@ study-third: $(STAMP) docs/study/third/best_known.json
 	$(QG) sweep configs/sweeps/third.yaml --out runs
 	$(QG) study runs/third --best-known docs/study/third/best_known.json --out docs/study/third
 
-## A fourth test split, for the kinematic guide (its yardsticks are frozen; its core is judged in docs/study/fourth).
+## A fourth test split, for the kinematic guide (its yardsticks are frozen). docs/study/fourth judges what these
+## three sweeps run (fourth.yaml's core, its unguided peers at 300, the lift check on the pans); the rest of
+## fourth.yaml resumes into the same folder: quatgrasp sweep configs/sweeps/fourth.yaml --out runs
 docs/study/fourth/best_known.json: | $(STAMP)
 	$(QG) best-known configs/sweeps/fourth.yaml $(BEST_KNOWN) --out $@
 
 study-fourth: $(STAMP) docs/study/fourth/best_known.json
-	$(QG) sweep configs/sweeps/fourth.yaml --out runs
+	$(QG) sweep configs/sweeps/fourth_core.yaml --out runs
+	$(QG) sweep configs/sweeps/fourth_peers.yaml --out runs
+	$(QG) sweep configs/sweeps/fourth_lift.yaml --out runs
 	$(QG) study runs/fourth --best-known docs/study/fourth/best_known.json --out docs/study/fourth
 
 ## The three test splits judged together (each with its own yardsticks), into docs/study/pooled/.

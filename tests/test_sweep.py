@@ -8,6 +8,7 @@ import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
 import numpy as np
+import yaml
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -468,3 +469,30 @@ def test_the_fourth_splits_partial_sweeps_are_runs_of_the_full_one():
         assert names <= full, f"{part}: {sorted(names - full)[:3]}"
     lift = load_sweep(configs_dir() / "sweeps" / "fourth_lift.yaml")
     assert lift.name == "fourth" and not {run.name for run in lift.runs} & full
+
+
+def test_parts_of_one_sweep_accumulate_in_its_folder(tmp_path: Path):
+    """Sweep files with the same name and axes are parts of one sweep: writing the second part's sweep.yaml
+    keeps the first part's runs that have a log (a study of the folder sees both), not the ones never started;
+    a sweep of another name describes the folder afresh."""
+    from quatgrasp.experiment.folders import SweepFolder
+    from quatgrasp.sweep.engine import write_sweep_file
+
+    write_base_config(tmp_path)
+    parts = {}
+    for label, seeds, name in (("first", [0, 1], "tiny"), ("second", [2], "tiny"), ("other", [5], "other")):
+        path = tmp_path / f"{label}.yaml"
+        path.write_text(yaml.safe_dump({"name": name, "base": "base.yaml", "matrix": {"optimizer.seed": seeds}}))
+        parts[label] = load_sweep(path)
+    sweep_dir = tmp_path / "out"
+    sweep_dir.mkdir()
+    write_sweep_file(parts["first"], sweep_dir, [])
+    started = parts["first"].runs[0].name
+    (sweep_dir / started).mkdir()
+    (sweep_dir / started / "evaluations.mcap").write_bytes(b"")
+    write_sweep_file(parts["second"], sweep_dir, [])
+    listed = [entry.name for entry in SweepFolder(sweep_dir).read().runs]
+    assert listed == [parts["second"].runs[0].name, started]
+    assert SweepFolder(sweep_dir).read().document["runs_of_earlier_parts"] == [started]
+    write_sweep_file(parts["other"], sweep_dir, [])
+    assert [entry.name for entry in SweepFolder(sweep_dir).read().runs] == [parts["other"].runs[0].name]

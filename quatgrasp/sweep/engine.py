@@ -113,9 +113,20 @@ def adopt_renamed_runs(spec: SweepSpec, sweep_dir: Path, echo: Callable[[str], N
 def write_sweep_file(spec: SweepSpec, sweep_dir: Path, overrides: Sequence[str]) -> Path:
     """Record what this sweep folder holds: the sweep file, its expansion and every run's overrides.
 
-    Refuses (InputError, nothing written) a folder whose runs were made with another results version.
+    Sweep files that share a name and matrix axes are parts of one sweep (the fourth split's core, its peers,
+    its lift check): the runs an earlier part left in the folder stay listed after this part's, so that a
+    study or a report of the folder sees all of them (`runs_of_earlier_parts` names them). Refuses
+    (InputError, nothing written) a folder whose runs were made with another results version.
     """
     check_results_versions(spec, sweep_dir)
+    planned = {plan.name for plan in spec.runs}
+    earlier = []
+    folder = SweepFolder(sweep_dir)
+    if folder.is_sweep():
+        before = folder.read()
+        if before.name == spec.name and before.axes == spec.axes:
+            earlier = [run for run in before.document["runs"]
+                       if run["run"] not in planned and folder.run(str(run["run"])).has_log()]
     document = {
         "name": spec.name,
         "sweep_file": str(spec.path),
@@ -125,9 +136,11 @@ def write_sweep_file(spec: SweepSpec, sweep_dir: Path, overrides: Sequence[str])
         "command_line_set": list(overrides),
         "axes": spec.axes,
         "runs": [{"run": plan.name, "matrix_values": plan.matrix_values, "base": str(plan.base),
-                  "overrides": list(plan.overrides), "config_digest": plan.digest} for plan in spec.runs],
+                  "overrides": list(plan.overrides), "config_digest": plan.digest} for plan in spec.runs] + earlier,
     }
-    return SweepFolder(sweep_dir).write(document)
+    if earlier:
+        document["runs_of_earlier_parts"] = [str(run["run"]) for run in earlier]
+    return folder.write(document)
 
 
 def _prepare_runs(plans: Sequence[RunPlan], sweep_dir: Path) -> list[SweepRun]:
