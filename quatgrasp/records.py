@@ -159,12 +159,13 @@ def _strict(kind: type) -> Any:
 
 
 _JSON_TYPE_NAMES = {float: "a number", int: "an integer", str: "text", bool: "true or false"}
+_read_float = _strict(float)
 
 
 def _shown(value: Any) -> str:
+    """A value as an error message quotes it: its repr, cut at 40 characters."""
     text = repr(value)
     return text if len(text) <= 40 else text[:37] + "..."
-_read_float = _strict(float)
 
 
 def _codec(hint: Any) -> tuple[Any, Any]:

@@ -41,8 +41,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from quatgrasp.quality import cone_distance, grasp_wrenches, merge_contacts
-from quatgrasp.quality import epsilon_from_wrenches
+from quatgrasp.quality import cone_distance, epsilon_from_wrenches, grasp_wrenches, merge_contacts
 from quatgrasp.sim.objective import band
 from quatgrasp.sim.grasp import GraspSimulator, checked_pose, object_frame_contacts
 
@@ -174,7 +173,9 @@ class KinematicModel:
         gravity = np.asarray(sim_model.opt.gravity, dtype=float)
         self._lift_wrench = (np.concatenate([-(rest_matrix.T @ gravity), np.zeros(3)])
                              if np.any(gravity) else None)
-        self._weight_n = float(np.linalg.norm(gravity)) * float(sim_model.body_mass[idx.object_body])
+        g = float(np.linalg.norm(gravity))
+        self._up = -(rest_matrix.T @ gravity) / g if g > 0 else None  # world up, in the object's frame
+        self._weight_n = g * float(sim_model.body_mass[idx.object_body])
         self._names = idx.finger_joint_names
         self._columns = np.arange(joints)
         self._is_pad_row = np.zeros(len(self._geoms) + 1, dtype=bool)  # index -1 (not a closing geom): False
@@ -337,11 +338,10 @@ class KinematicModel:
     def weight_torque(self, rim_point) -> float:
         """The object's weight's torque about `rim_point` (object frame; N m): mass x g x the horizontal
         distance from it to the centre of mass at the rest pose, what a pinch there must resist on the lift."""
-        if self._lift_wrench is None:
+        if self._up is None:
             return 0.0
-        up = self._lift_wrench[:3] / np.linalg.norm(self._lift_wrench[:3])
         lever = np.asarray(rim_point, dtype=float) - self._center
-        return self._weight_n * float(np.linalg.norm(lever - (lever @ up) * up))
+        return self._weight_n * float(np.linalg.norm(lever - (lever @ self._up) * self._up))
 
     def _object_contacts(self, hits: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The hand-object contacts `hits` (indices) in the object frame, as the simulator reads them: points,
