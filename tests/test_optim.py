@@ -475,4 +475,3 @@ def test_direct_spends_its_budget_however_many_free_values_it_is_told():
     result = maximize(lambda q: float(q[0] ** 2), method="direct", budget=30, seed=0, screen=screen, guide=guide)
     assert result.nfev == 30 and result.nscreened < 20 * 30  # the budget ended it, not the screen's limit
     assert result.nfev + result.nscreened + result.nguided > 20 * 30 + 100
-

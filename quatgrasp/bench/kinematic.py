@@ -45,7 +45,7 @@ def measure_object(name: str, draws: int = 1200, seed: int = 7) -> dict[str, Any
 
     config = load_config(configs_dir() / f"{name}.yaml").resolved()
     simulator = GraspSimulator.from_config(config)
-    model, lifting = simulator.kinematic_model(), simulator.kinematic_model(lift=True)
+    model = simulator.kinematic_model()
     if model is None:
         raise RuntimeError(f"{name}: the gripper's free closing is unstable, so there is no kinematic model")
     rng = np.random.default_rng(seed)
@@ -55,9 +55,10 @@ def measure_object(name: str, draws: int = 1200, seed: int = 7) -> dict[str, Any
             if not simulator.precheck(point, q).free:
                 continue
             tic = time.process_time()
-            scores.append(model.evaluate(point, q).score)
+            answer = model.evaluate(point, q)
             model_s += time.process_time() - tic
-            lift_scores.append(lifting.evaluate(point, q).score)
+            scores.append(answer.score)
+            lift_scores.append(model.checked_for_lift(point, answer).score)
             tic = time.process_time()
             rim.append(simulator.evaluate(point, q).objective >= 3.0)
             sim_s += time.process_time() - tic

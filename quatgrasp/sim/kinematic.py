@@ -36,12 +36,13 @@ from __future__ import annotations
 import copy
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
 
-from quatgrasp.quality import cone_distance, epsilon_from_wrenches, grasp_wrenches, merge_contacts
+from quatgrasp.quality import cone_distance, grasp_wrenches, merge_contacts
+from quatgrasp.quality import epsilon as gws_epsilon
 from quatgrasp.sim.objective import band
 from quatgrasp.sim.grasp import GraspSimulator, checked_pose, object_frame_contacts
 
@@ -169,12 +170,11 @@ class KinematicModel:
         self._rest = simulator._object_rest
         # the pure upward force at the centre of mass, in the object's frame at its rest pose: the wrench
         # that holds the object's weight (None without gravity: every pinch holds)
-        rest_matrix = _matrix(np.asarray(self._rest[3:7], dtype=float))
         gravity = np.asarray(sim_model.opt.gravity, dtype=float)
-        self._lift_wrench = (np.concatenate([-(rest_matrix.T @ gravity), np.zeros(3)])
-                             if np.any(gravity) else None)
+        lifting = -(_matrix(np.asarray(self._rest[3:7], dtype=float)).T @ gravity)
         g = float(np.linalg.norm(gravity))
-        self._up = -(rest_matrix.T @ gravity) / g if g > 0 else None  # world up, in the object's frame
+        self._lift_wrench = np.concatenate([lifting, np.zeros(3)]) if g > 0 else None
+        self._up = lifting / g if g > 0 else None  # world up, in the object's frame
         self._weight_n = g * float(sim_model.body_mass[idx.object_body])
         self._names = idx.finger_joint_names
         self._columns = np.arange(joints)
@@ -249,6 +249,8 @@ class KinematicModel:
         finally:
             contype[geoms] = 1
         result = self._score(rim, stop, passes + 1)
+        if self.lift:
+            result = self.checked_for_lift(rim, result)
         return _replace_time(result, time.perf_counter() - started)
 
     def _configure(self, stop: np.ndarray, step: int) -> None:
@@ -308,7 +310,7 @@ class KinematicModel:
         else:  # one finger short: the nearest other; none touching: all of them
             energy = float(missing.min()) if fingers else float(missing.mean())
         points, normals, mu, torsion = self._object_contacts(hits)
-        rim_distance, local, eps, shortfall = math.nan, False, math.nan, math.nan
+        rim_distance, local, eps = math.nan, False, math.nan
         if len(points):
             offsets = points - rim
             rim_distance = math.sqrt(float(np.einsum("ij,ij->i", offsets, offsets).max()))
@@ -316,14 +318,8 @@ class KinematicModel:
         if fingers >= 2 and local:  # scored as the simulator scores it: merged contacts, soft-finger epsilon
             points, normals, mu, torsion = merge_contacts(points, normals, mu, self._merge_tol, torsion=torsion)
             rim_distance = float(np.linalg.norm(points - rim, axis=1).max())
-            wrenches = grasp_wrenches(points, normals, mu, self._center, self._torque_scale, self._cone_edges,
-                                      torsion)
-            eps = float(epsilon_from_wrenches(wrenches))
+            eps = float(gws_epsilon(points, normals, mu, self._center, self._torque_scale, self._cone_edges, torsion))
             score, kind = PINCH_SCORE + float(band(eps)), "pinch"
-            if self.lift and self._lift_wrench is not None and self.weight_torque(rim) >= LIFT_TORQUE_NM:
-                shortfall = cone_distance(wrenches, self._lift_wrench)
-                if shortfall > LIFT_SHORTFALL:
-                    score, kind = WEAK_SCORE + 0.5 * (1.0 - shortfall), "weak"
         elif fingers >= 2:
             excess = rim_distance - (self._rim_radius or 0.0)
             score, kind = WIDE_SCORE + 0.5 * (1.0 - math.tanh(excess / DISTANCE_SCALE_M)), "wide"
@@ -333,7 +329,20 @@ class KinematicModel:
             score, kind = -math.tanh(energy / DISTANCE_SCALE_M), "reach"
         return KinematicGrasp(score=score, band=kind, fingers=fingers, rim_local=bool(local), epsilon=eps,
                               rim_distance=rim_distance, energy=energy, contacts=(points, normals, mu, torsion),
-                              finger_joints=joints, passes=passes, lift_shortfall=shortfall)
+                              finger_joints=joints, passes=passes)
+
+    def checked_for_lift(self, rim_point, grasp: KinematicGrasp) -> KinematicGrasp:
+        """`grasp`, this scene's answer at `rim_point` without the lift check, with it: where the weight's
+        torque there reaches LIFT_TORQUE_NM, a pinch gets its lift shortfall, and becomes a weak pinch above
+        LIFT_SHORTFALL (the module docstring). What `evaluate` returns with `lift`, without walking again."""
+        if grasp.band != "pinch" or self._lift_wrench is None or self.weight_torque(rim_point) < LIFT_TORQUE_NM:
+            return grasp
+        points, normals, mu, torsion = grasp.contacts
+        wrenches = grasp_wrenches(points, normals, mu, self._center, self._torque_scale, self._cone_edges, torsion)
+        shortfall = cone_distance(wrenches, self._lift_wrench)
+        if shortfall <= LIFT_SHORTFALL:
+            return replace(grasp, lift_shortfall=shortfall)
+        return replace(grasp, score=WEAK_SCORE + 0.5 * (1.0 - shortfall), band="weak", lift_shortfall=shortfall)
 
     def weight_torque(self, rim_point) -> float:
         """The object's weight's torque about `rim_point` (object frame; N m): mass x g x the horizontal
@@ -357,6 +366,4 @@ def _matrix(q: np.ndarray) -> np.ndarray:
 
 
 def _replace_time(result: KinematicGrasp, seconds: float) -> KinematicGrasp:
-    from dataclasses import replace
-
     return replace(result, wall_time_s=seconds)
